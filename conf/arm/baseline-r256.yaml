@@ -1,0 +1,4 @@
+# @package _global_
+defaults:
+  - /experiment: baseline
+points_per_patch: 256

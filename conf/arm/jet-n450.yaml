@@ -1,0 +1,4 @@
+# @package _global_
+defaults:
+  - /experiment: jet
+neighbors: 450

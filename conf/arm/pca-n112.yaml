@@ -1,0 +1,4 @@
+# @package _global_
+defaults:
+  - /experiment: pca
+neighbors: 112

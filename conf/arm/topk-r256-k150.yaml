@@ -1,0 +1,5 @@
+# @package _global_
+defaults:
+  - /experiment: topk
+points_per_patch: 256
+k: 150

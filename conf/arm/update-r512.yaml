@@ -1,0 +1,4 @@
+# @package _global_
+defaults:
+  - /experiment: update
+points_per_patch: 512

@@ -1,0 +1,17 @@
+# @package _global_
+# About five minutes for one experiment on the mesh benchmark on 2 CPU cores.
+# What it changes against the paper budget, and nothing else:
+budget:
+  name: cpu
+  description: "backbone width 0.25; 12 epochs of 64 patches per shape, batch 64, LR steps at 8 / 11; first 250 .pidx points per test shape"
+backbone:
+  width: 0.25
+datamodule:
+  patches_per_shape: 64
+  batch_size: 64
+  eval_points: 250
+  val_patches_per_shape: 16
+scheduler:
+  milestones: [8, 11]
+trainer:
+  max_epochs: 12

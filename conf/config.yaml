@@ -1,0 +1,64 @@
+# The default run: DeepFit (the baseline) on the built-in procedural benchmark.
+# Experiments (conf/experiment/) state only how they differ from this; budgets
+# (conf/budget/) state only how they differ from DeepFit's published training,
+# which is what the values below are.
+defaults:
+  - data: procedural
+  - backbone: pointnet
+  - weighting: deepfit
+  - selection: none
+  - update: none
+  - fit: jet
+  - loss: deepfit
+  - budget: cpu
+  - _self_
+
+name: baseline            # experiment name; set by each experiment file
+points_per_patch: 256     # r: neighbours per patch (the paper uses 256 and 512)
+k: ${points_per_patch}    # top-k: points kept for the fit (k = r is no selection)
+jet_order: 3              # n-jet order, 1-4
+neighbors: 18             # classic baselines: neighbours besides the query point (CGAL's k)
+update_neighbors: 16      # m: neighbours inside the patch for the point update
+seed: 0
+force: false              # re-run even if the run folder already holds complete results
+
+datamodule:
+  _target_: ablate.data.datamodule.PatchDataModule
+  points_per_patch: ${points_per_patch}
+  patches_per_shape: 1000
+  batch_size: 512
+  seed: ${seed}
+  eval_points: null       # null: every .pidx point; N: the first N of each shape's .pidx
+  val_patches_per_shape: 100
+  num_workers: 0
+
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 1.0e-3
+
+scheduler:
+  _target_: torch.optim.lr_scheduler.MultiStepLR
+  _partial_: true
+  milestones: [200, 500]
+  gamma: 0.1
+
+trainer:
+  _target_: lightning.Trainer
+  max_epochs: 600
+  accelerator: auto
+  devices: 1
+  log_every_n_steps: 10
+  check_val_every_n_epoch: 1
+  deterministic: false
+
+# One folder per distinct run, so a sweep that meets a finished run skips it.
+run_name: r${points_per_patch}-k${k}-o${jet_order}-s${seed}
+hydra:
+  run:
+    dir: runs/${data.name}/${budget.name}/${name}/${run_name}
+  sweep:
+    dir: runs
+    subdir: ${data.name}/${budget.name}/${name}/${run_name}
+  job:
+    chdir: false

@@ -1,0 +1,7 @@
+# @package _global_
+# The paper's method: point update, then top-k selection, then the jet fit.
+defaults:
+  - override /selection: topk
+  - override /update: pointwise
+name: full
+k: 50

@@ -1,0 +1,6 @@
+# @package _global_
+# DeepFit + dynamic top-k selection (Sec. IV-C); the paper's k is 50 for r = 256, 100 for r = 512.
+defaults:
+  - override /selection: topk
+name: topk
+k: 50

@@ -1,0 +1,255 @@
+"""Building a complete PCPNet-format benchmark folder from meshes and analytic shapes.
+
+Clouds per shape (names as PCPNet's):
+- every shape: ``NAME`` (clean) and ``NAME_noise_white_1.00e-02`` / ``_5.00e-02`` / ``_1.00e-01``;
+- non-analytic test shapes also ``NAME_ddist_minmax`` (gradient) and
+  ``NAME_ddist_minmax_layers`` (stripes).
+
+Lists: ``trainingset_whitenoise.txt`` (train shapes × 4 variants), the six SPLITS lists (None and
+the noise splits include the analytic shapes, Gradient and Stripes leave them out), and
+``validationset_whitenoise.txt``: the clean and noisy variants of the ``validation`` shapes
+(a few test shapes named in the data config).
+
+The random generator is reset to ``seed`` before each cloud, so every variant of a shape starts
+from the same state (a noisy cloud is the clean sample plus noise) and a build is reproducible
+byte for byte. The ``.pidx`` draw uses its own generator seeded with ``seed``: the same indices
+for every cloud. ``ablate_benchmark.json`` is written last; a build without it is resumed,
+skipping clouds already written by an interrupted build of the same parameters.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from ablate.data import recipe
+from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
+from ablate.data.pcpnet import (
+    SPLITS,
+    TRAIN_LIST,
+    VALIDATION_LIST,
+    PCPNetFormatError,
+    PointCloud,
+    atomic_write,
+    check_benchmark,
+    write_shape,
+    write_shape_list,
+)
+from ablate.data.recipe import RoundedBox
+from ablate.data.shapes import ANALYTIC, PROCEDURAL
+
+BUILDER_VERSION = 1
+MARKER = "ablate_benchmark.json"
+PARTIAL = "ablate_benchmark.partial.json"  # parameters of a build in progress
+
+Shape = tuple[np.ndarray, np.ndarray] | RoundedBox
+
+
+class BenchmarkConfigError(ValueError):
+    """A data configuration that cannot give a benchmark (one-line message)."""
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """One cloud to build: its name, its shape, a density variant and a noise level."""
+
+    name: str
+    shape: str
+    density: str | None = None  # None, "gradient" or "stripes"
+    noise: float = 0.0
+
+
+def noise_name(shape: str, level: float) -> str:
+    return f"{shape}_noise_white_{level:.2e}"
+
+
+def _noise_variants(shape: str) -> list[Cloud]:
+    return [Cloud(shape, shape)] + [Cloud(noise_name(shape, lv), shape, noise=lv) for lv in recipe.NOISE_LEVELS]
+
+
+def plan_benchmark(
+    train: list[str], test: list[str], analytic: list[str], validation: list[str] = ()
+) -> tuple[list[Cloud], dict[str, list[str]]]:
+    """The clouds to build and the list files, {list file name: cloud names}."""
+    test_all = list(test) + list(analytic)
+    noisy = {s: _noise_variants(s) for s in list(train) + test_all}
+    gradient = [Cloud(f"{s}_ddist_minmax", s, density="gradient") for s in test]
+    stripes = [Cloud(f"{s}_ddist_minmax_layers", s, density="stripes") for s in test]
+    lists = {TRAIN_LIST: [c.name for s in train for c in noisy[s]]}
+    for i, split in enumerate(list(SPLITS)[:4]):  # None and the three noise levels
+        lists[SPLITS[split]] = [noisy[s][i].name for s in test_all]
+    lists[SPLITS["Gradient"]] = [c.name for c in gradient]
+    lists[SPLITS["Stripes"]] = [c.name for c in stripes]
+    if validation:
+        lists[VALIDATION_LIST] = [c.name for s in validation for c in noisy[s]]
+    clouds = [c for s in noisy for c in noisy[s]] + gradient + stripes
+    return clouds, lists
+
+
+def make_cloud(cloud: Cloud, shape: Shape, n_points: int, seed: int, pidx: np.ndarray) -> PointCloud:
+    """Sample one cloud with the generator reset to ``seed``."""
+    rng = np.random.default_rng(seed)
+    if isinstance(shape, RoundedBox):
+        if cloud.density is not None:
+            raise ValueError(f"{cloud.name}: analytic shapes have no density variants")
+        points, normals = recipe.sample_rounded_box(shape, n_points, rng)
+    else:
+        vertices, faces = shape
+        density = {
+            None: None,
+            "gradient": recipe.gradient_density,
+            "stripes": recipe.stripes_density,
+        }[cloud.density]
+        factor = None if density is None else density(vertices, faces)
+        points, normals = recipe.sample_mesh(vertices, faces, n_points, rng, factor)
+    if cloud.noise:
+        points = recipe.add_noise(points, cloud.noise, rng)
+    return PointCloud(cloud.name, points.astype(np.float32), normals.astype(np.float32), pidx, None)
+
+
+def _cloud_done(root: Path, name: str) -> bool:
+    # write_shape writes .pidx last, each file atomically.
+    return all((root / f"{name}.{ext}").is_file() for ext in ("xyz", "normals", "pidx"))
+
+
+def build_benchmark(
+    out_root: str | Path,
+    shapes: Mapping[str, Shape],
+    train: list[str],
+    test: list[str],
+    analytic: list[str],
+    validation: list[str] = (),
+    n_points: int = 100_000,
+    n_eval: int = 5000,
+    seed: int = 3627473,
+    progress: bool = True,
+    source: str = "",
+) -> Path:
+    """Write a complete PCPNet benchmark folder into ``out_root``; return it.
+
+    shapes: name -> (vertices (V, 3), faces (F, 3)) or RoundedBox; analytic names missing from
+    it are taken from shapes.ANALYTIC. train / test / analytic / validation: shape names (test
+    excludes the analytic ones; validation names are among test + analytic).
+    """
+    root = Path(out_root)
+    shapes = dict(shapes)
+    for name in analytic:
+        shapes.setdefault(name, ANALYTIC.get(name))
+    missing = [s for s in [*train, *test, *analytic] if shapes.get(s) is None]
+    if missing:
+        raise BenchmarkConfigError(f"no shape given for {', '.join(missing)}")
+    stray = [s for s in validation if s not in [*test, *analytic]]
+    if stray:
+        raise BenchmarkConfigError(f"validation shapes {', '.join(stray)} are not test shapes")
+    if n_eval > n_points:
+        raise BenchmarkConfigError(f"n_eval={n_eval} exceeds n_points={n_points}")
+
+    params = {
+        "builder_version": BUILDER_VERSION,
+        "seed": seed,
+        "n_points": n_points,
+        "n_eval": n_eval,
+        "shapes": {"train": list(train), "test": list(test), "analytic": list(analytic), "validation": list(validation)},
+        "source": source,
+    }
+    root.mkdir(parents=True, exist_ok=True)
+    partial = root / PARTIAL
+    # Resume only a build of the same parameters; otherwise every cloud is rewritten.
+    resume = partial.is_file() and json.loads(partial.read_text()) == params
+    data = json.dumps(params, indent=2).encode()
+    atomic_write(partial, lambda f: f.write(data))
+
+    clouds, lists = plan_benchmark(train, test, analytic, validation)
+    pidx = np.random.default_rng(seed).choice(n_points, n_eval, replace=False).astype(np.int64)
+    for cloud in tqdm(clouds, desc=f"building {root.name}", unit="cloud", disable=not progress):
+        if resume and _cloud_done(root, cloud.name):
+            continue
+        write_shape(root, make_cloud(cloud, shapes[cloud.shape], n_points, seed, pidx))
+    for list_file, names in lists.items():
+        write_shape_list(root, list_file, names)
+    marker = json.dumps({**params, "clouds": len(clouds)}, indent=2).encode()
+    atomic_write(root / MARKER, lambda f: f.write(marker))
+    partial.unlink()
+    return root
+
+
+# ----------------------------------------------------------------------------- from a config
+
+
+def _get(cfg: Any, key: str, default: Any = None) -> Any:
+    value = cfg.get(key, default) if hasattr(cfg, "get") else getattr(cfg, key, default)
+    return default if value is None else value
+
+
+def _build_args(cfg: Any) -> dict[str, Any]:
+    return {
+        "train": list(_get(cfg, "train", [])),
+        "test": list(_get(cfg, "test", [])),
+        "analytic": list(_get(cfg, "analytic", [])),
+        "validation": list(_get(cfg, "validation", [])),
+        "n_points": int(_get(cfg, "n_points", 100_000)),
+        "n_eval": int(_get(cfg, "n_eval", 5000)),
+        "seed": int(_get(cfg, "seed", 3627473)),
+    }
+
+
+def _load_shapes(kind: str, cfg: Any, names: list[str]) -> tuple[dict[str, Shape], str]:
+    if kind == "procedural":
+        unknown = [n for n in names if n not in PROCEDURAL]
+        if unknown:
+            raise BenchmarkConfigError(f"unknown procedural shapes {', '.join(unknown)} (known: {', '.join(PROCEDURAL)})")
+        return {n: PROCEDURAL[n]() for n in names}, "procedural"
+    mesh_dir = _get(cfg, "mesh_dir")
+    if not mesh_dir or str(mesh_dir) == "???":
+        raise BenchmarkConfigError("data.mesh_dir is not set: point it at a folder of .off/.obj/.ply meshes")
+    mesh_dir = Path(mesh_dir)
+    if not mesh_dir.is_dir():
+        raise BenchmarkConfigError(f"data.mesh_dir {mesh_dir}: folder not found")
+    try:
+        return {n: read_mesh(find_mesh(mesh_dir, n)) for n in names}, str(mesh_dir.resolve())
+    except MeshFormatError as err:
+        raise BenchmarkConfigError(str(err)) from None
+
+
+def ensure_benchmark(data_cfg: Any) -> Path:
+    """The benchmark folder of a data config, built on first use; returns its root.
+
+    kind=procedural: built from shapes.PROCEDURAL into ``root``; kind=meshes: built from the
+    meshes in ``mesh_dir``; kind=pcpnet: ``root`` is only checked. A builder root whose marker
+    records other parameters is an error (delete it or choose another root).
+    Raises BenchmarkConfigError with a one-line message for a bad config.
+    """
+    kind = _get(data_cfg, "kind")
+    root = _get(data_cfg, "root")
+    if not root:
+        raise BenchmarkConfigError("data.root is not set")
+    root = Path(root)
+    if kind == "pcpnet":
+        try:
+            check_benchmark(root)
+        except PCPNetFormatError as err:
+            raise BenchmarkConfigError(str(err)) from None
+        return root
+    if kind not in ("procedural", "meshes"):
+        raise BenchmarkConfigError(f"data.kind={kind!r}: expected procedural, meshes or pcpnet")
+    args = _build_args(data_cfg)
+    if not args["train"] or not args["test"]:
+        raise BenchmarkConfigError(f"data config of kind {kind} needs non-empty train and test shape lists")
+    marker = root / MARKER
+    if marker.is_file():
+        built = json.loads(marker.read_text())
+        wanted = {k: args[k] for k in ("n_points", "n_eval", "seed")}
+        wanted["shapes"] = {k: args[k] for k in ("train", "test", "analytic", "validation")}
+        if {k: built.get(k) for k in wanted} != wanted or built.get("builder_version") != BUILDER_VERSION:
+            raise BenchmarkConfigError(
+                f"{root} holds a benchmark built with other parameters ({marker.name}); delete it or set data.root elsewhere"
+            )
+        return root
+    shapes, source = _load_shapes(kind, data_cfg, args["train"] + args["test"])
+    return build_benchmark(root, shapes, source=source, progress=bool(_get(data_cfg, "progress", True)), **args)

@@ -1,0 +1,234 @@
+"""Lightning DataModule of patches from a PCPNet-format benchmark folder.
+
+Every batch is a dict:
+  "points"   (B, r, 3) float32  patch in its local frame (see ablate.data.patches)
+  "normal"   (B, 3)    float32  ground-truth normal of the query point in the local frame
+                                 (gt_world @ rotation)
+  "rotation" (B, 3, 3) float32  local -> world is ``@ rotation.T`` (ablate.data.patches.to_world)
+  "shape"    (B,)      int64    index into the loader's names: train_names, val_names or test_names
+  "index"    (B,)      int64    index of the query point in its cloud
+
+A loader's sampler yields whole batches as (B, 2) arrays of (shape, point) pairs and the dataset
+extracts them with one vectorised call per cloud, so KD-trees are built once per cloud.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import lightning
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset, Sampler
+
+from ablate.data.patches import PatchExtractor
+from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
+
+# Tags that separate the random streams of the train and validation draws of one seed.
+_TRAIN_STREAM, _VAL_STREAM = 0, 1
+
+
+class _CloudStore:
+    """Shapes of one benchmark folder, read on first use and kept with their KD-trees."""
+
+    def __init__(self, root, cache_dir):
+        self.root, self.cache_dir = root, cache_dir
+        self.clouds: dict[str, PointCloud] = {}
+        self.extractors: dict[str, PatchExtractor] = {}
+
+    def cloud(self, name: str) -> PointCloud:
+        if name not in self.clouds:
+            self.clouds[name] = read_shape(self.root, name, self.cache_dir)
+        return self.clouds[name]
+
+    def extractor(self, name: str) -> PatchExtractor:
+        if name not in self.extractors:
+            self.extractors[name] = PatchExtractor(self.cloud(name).points)
+        return self.extractors[name]
+
+
+class PatchBatches(Dataset):
+    """Dataset whose item for a (B, 2) array of (shape, point) pairs is a batch dict."""
+
+    def __init__(self, store: _CloudStore, names: list[str], r: int):
+        self.store, self.names, self.r = store, names, r
+
+    def __getitem__(self, pairs: np.ndarray) -> dict[str, torch.Tensor]:
+        pairs = np.asarray(pairs, dtype=np.int64)
+        b = len(pairs)
+        out = {
+            "points": torch.empty(b, self.r, 3),
+            "normal": torch.empty(b, 3),
+            "rotation": torch.empty(b, 3, 3),
+            "shape": torch.from_numpy(pairs[:, 0].copy()),
+            "index": torch.from_numpy(pairs[:, 1].copy()),
+        }
+        for s in np.unique(pairs[:, 0]):  # one vectorised extraction per cloud in the batch
+            rows = np.flatnonzero(pairs[:, 0] == s)
+            name = self.names[s]
+            query = pairs[rows, 1]
+            patches = self.store.extractor(name).extract(query, self.r)
+            gt = torch.from_numpy(self.store.cloud(name).normals[query])
+            rows_t = torch.from_numpy(rows)
+            out["points"][rows_t] = patches.points
+            out["rotation"][rows_t] = patches.rotation
+            out["normal"][rows_t] = (gt.unsqueeze(1) @ patches.rotation).squeeze(1)
+        return out
+
+
+class BatchPlan(Sampler):
+    """Yields the (B, 2) pair arrays of one epoch, chosen by ``set_epoch``.
+
+    draw(epoch) -> (P, 2) pairs in order; the plan cuts them into batches of ``batch_size``.
+    Lightning calls ``loader.sampler.set_epoch(epoch)`` before every epoch (as for a
+    DistributedSampler); a loop without a Trainer must do the same to get a fresh draw. (The
+    epoch cannot advance on each ``iter()``: a multi-worker DataLoader calls it twice per pass.)
+    """
+
+    def __init__(self, draw, batch_size: int, per_shape_batches: bool):
+        self.draw, self.batch_size, self.per_shape = draw, batch_size, per_shape_batches
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def batches(self, epoch: int) -> list[np.ndarray]:
+        pairs = self.draw(epoch)
+        groups = np.split(pairs, np.flatnonzero(np.diff(pairs[:, 0])) + 1) if self.per_shape else [pairs]
+        return [g[i : i + self.batch_size] for g in groups for i in range(0, len(g), self.batch_size) if len(g)]
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        return iter(self.batches(self.epoch))
+
+    def __len__(self) -> int:
+        return len(self.batches(self.epoch))
+
+
+class PatchDataModule(lightning.LightningDataModule):
+    """Patches of a benchmark folder for training, validation and testing.
+
+    root: the PCPNet-format folder; points_per_patch: r; patches_per_shape: random query points
+    drawn per training cloud and epoch (seeded by (seed, epoch)); eval_points: None = all
+    ``.pidx`` points of a test shape, an int = the first ``eval_points`` entries of each shape's
+    ``.pidx`` (already a random draw, the same positions for every cloud built together);
+    val_patches_per_shape: a fixed seeded draw per validation cloud (the validation list, or
+    the None-split test shapes if the folder has none); cache_dir: see read_shape.
+    """
+
+    def __init__(
+        self,
+        root,
+        points_per_patch: int,
+        patches_per_shape: int,
+        batch_size: int,
+        seed: int = 0,
+        eval_points: int | None = None,
+        val_patches_per_shape: int = 100,
+        num_workers: int = 0,
+        cache_dir=None,
+    ):
+        super().__init__()
+        self.root = root
+        self.r = points_per_patch
+        self.patches_per_shape = patches_per_shape
+        self.batch_size = batch_size
+        self.seed = seed
+        self.eval_points = eval_points
+        self.val_patches_per_shape = val_patches_per_shape
+        self.num_workers = num_workers
+        self.store = _CloudStore(root, cache_dir)
+        self.splits: dict[str, list[str]] = {}
+        self.train_names: list[str] = []
+        self.val_names: list[str] = []
+        self.test_names: list[str] = []
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.test_names:
+            return  # lists already read; clouds load lazily
+        self.train_names = read_shape_list(self.root, TRAIN_LIST)
+        self.splits = {split: read_shape_list(self.root, f) for split, f in SPLITS.items()}
+        self.test_names = list(dict.fromkeys(n for names in self.splits.values() for n in names))
+        try:
+            self.val_names = read_shape_list(self.root, VALIDATION_LIST)
+        except ValueError:  # the validation list is optional
+            self.val_names = list(self.splits["None"])
+
+    # ------------------------------------------------------------------ clouds
+
+    def cloud(self, name: str) -> PointCloud:
+        """The shape ``name`` (read once, then kept)."""
+        return self.store.cloud(name)
+
+    @property
+    def test_clouds(self) -> dict[str, PointCloud]:
+        """Every test cloud by name (reads those not read yet)."""
+        return {n: self.cloud(n) for n in self.test_names}
+
+    def eval_indices(self, name: str) -> np.ndarray:
+        """Evaluation point indices (M,) of a test shape: its .pidx, or their first eval_points."""
+        pidx = self.cloud(name).pidx
+        return pidx if self.eval_points is None else pidx[: self.eval_points]
+
+    # ------------------------------------------------------------------ draws
+
+    def _random_pairs(self, names: list[str], per_shape: int, seed_seq: list[int]) -> np.ndarray:
+        rng = np.random.default_rng(seed_seq)
+        pairs = []
+        for s, name in enumerate(names):
+            n = len(self.cloud(name).points)
+            idx = rng.choice(n, per_shape, replace=per_shape > n)
+            pairs.append(np.column_stack([np.full(per_shape, s), idx]))
+        return np.concatenate(pairs).astype(np.int64)
+
+    def _train_pairs(self, epoch: int) -> np.ndarray:
+        pairs = self._random_pairs(self.train_names, self.patches_per_shape, [self.seed, _TRAIN_STREAM, epoch])
+        return pairs[np.random.default_rng([self.seed, _TRAIN_STREAM, epoch, 1]).permutation(len(pairs))]
+
+    def _val_pairs(self, epoch: int) -> np.ndarray:
+        return self._random_pairs(self.val_names, self.val_patches_per_shape, [self.seed, _VAL_STREAM])
+
+    def _test_pairs(self, names: list[str]) -> np.ndarray:
+        index = {n: i for i, n in enumerate(self.test_names)}
+        pairs = []
+        for name in names:
+            idx = self.eval_indices(name)
+            pairs.append(np.column_stack([np.full(len(idx), index[name]), idx]))
+        return np.concatenate(pairs).astype(np.int64)
+
+    def _loader(self, names: list[str], plan: BatchPlan) -> DataLoader:
+        return DataLoader(
+            PatchBatches(self.store, names, self.r),
+            sampler=plan,
+            batch_size=None,  # the plan yields whole batches
+            num_workers=self.num_workers,
+            persistent_workers=self.num_workers > 0,  # keep the workers' KD-trees across epochs
+        )
+
+    # ------------------------------------------------------------------ loaders
+
+    def train_dataloader(self) -> DataLoader:
+        """A fresh shuffled draw of patches_per_shape points per training cloud every epoch
+        (``loader.sampler.set_epoch(epoch)``, which Lightning calls)."""
+        self.setup()
+        return self._loader(self.train_names, BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False))
+
+    def val_dataloader(self) -> DataLoader:
+        """The same seeded draw of val_patches_per_shape points per validation cloud each time."""
+        self.setup()
+        return self._loader(self.val_names, BatchPlan(self._val_pairs, self.batch_size, per_shape_batches=False))
+
+    def test_dataloader(self) -> DataLoader:
+        """Every test shape's evaluation points in order, shape by shape; a batch holds one shape."""
+        self.setup()
+        pairs = self._test_pairs(self.test_names)
+        return self._loader(self.test_names, BatchPlan(lambda _: pairs, self.batch_size, per_shape_batches=True))
+
+    def iter_test_patches(self, names: list[str] | None = None, batch_size: int | None = None) -> Iterator[dict]:
+        """Test batches without a DataLoader or Trainer: like test_dataloader, for ``names``
+        (default all test shapes; "shape" still indexes test_names)."""
+        self.setup()
+        pairs = self._test_pairs(self.test_names if names is None else names)
+        plan = BatchPlan(lambda _: pairs, batch_size or self.batch_size, per_shape_batches=True)
+        dataset = PatchBatches(self.store, self.test_names, self.r)
+        for batch_pairs in plan:
+            yield dataset[batch_pairs]

@@ -1,0 +1,260 @@
+"""Reading and writing the PCPNet benchmark format.
+
+A benchmark folder holds, per shape NAME, the text files ``NAME.xyz`` (x y z per line),
+``NAME.normals`` (nx ny nz), ``NAME.pidx`` (one 0-based evaluation index per line) and
+optionally ``NAME.curv`` (two principal curvatures), plus list files naming the shapes of each
+set, one name a line, without extension.
+
+Parsed shapes are cached as ``.npz`` files outside the benchmark folder (which may be
+read-only), keyed by each source file's path, size and modification time, so a second load of a
+100k-point shape takes a few milliseconds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+SPLITS: dict[str, str] = {
+    "None": "testset_no_noise.txt",
+    "0.00125": "testset_low_noise.txt",
+    "0.006": "testset_med_noise.txt",
+    "0.012": "testset_high_noise.txt",
+    "Gradient": "testset_vardensity_gradient.txt",
+    "Stripes": "testset_vardensity_striped.txt",
+}
+TRAIN_LIST = "trainingset_whitenoise.txt"
+VALIDATION_LIST = "validationset_whitenoise.txt"  # optional in a benchmark folder
+
+_CACHE_VERSION = "1"
+
+
+class PCPNetFormatError(ValueError):
+    """A benchmark file or folder that does not follow the PCPNet format."""
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """One PCPNet shape.
+
+    points: (N, 3) float32; normals: (N, 3) float32; pidx: (M,) int64 0-based evaluation
+    indices; curv: (N, 2) float32 principal curvatures, or None when the shape has no .curv file.
+    """
+
+    name: str
+    points: np.ndarray
+    normals: np.ndarray
+    pidx: np.ndarray
+    curv: np.ndarray | None = None
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _read_lines(path: Path) -> list[str]:
+    if not path.is_file():
+        raise PCPNetFormatError(f"{path}: file not found")
+    try:
+        return path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as err:
+        raise PCPNetFormatError(f"{path}: cannot read as text ({err})") from None
+
+
+def _parse_table(path: Path, ncols: int, dtype: type) -> np.ndarray:
+    """Parse a whitespace-separated text table with ``ncols`` numbers per non-blank line.
+
+    Returns (rows, ncols) float64 or int64 (``ncols == 1`` gives (rows,)). Raises
+    PCPNetFormatError naming the file and the 1-based line of the first bad row.
+    """
+    lines = _read_lines(path)
+    rows = [line.split() for line in lines]
+    # Line numbers of the non-blank rows, so that errors found on the flat array name the line.
+    line_no = np.fromiter((i + 1 for i, r in enumerate(rows) if r), dtype=np.int64)
+    what = f"{ncols} number" + ("s" if ncols > 1 else "")
+    for i, r in enumerate(rows):
+        if r and len(r) != ncols:
+            raise PCPNetFormatError(f"{path} line {i + 1}: expected {what}, got {len(r)}")
+    if len(line_no) == 0:
+        raise PCPNetFormatError(f"{path}: empty file, expected {what} per line")
+    flat = [tok for r in rows for tok in r]
+    try:
+        values = np.array(flat, dtype=np.float64)
+    except ValueError:
+        bad = _first_unparsable(rows, float)
+        raise PCPNetFormatError(f"{path} line {bad}: expected {what}, got {lines[bad - 1]!r}") from None
+    values = values.reshape(len(line_no), ncols)
+    finite = np.isfinite(values).all(axis=1)
+    if not finite.all():
+        bad = line_no[np.argmin(finite)]
+        raise PCPNetFormatError(f"{path} line {bad}: expected finite numbers, got {lines[bad - 1]!r}")
+    if dtype is np.int64:
+        ints = values.astype(np.int64)
+        integral = (ints == values).all(axis=1)
+        if not integral.all():
+            bad = line_no[np.argmin(integral)]
+            raise PCPNetFormatError(f"{path} line {bad}: expected an integer index, got {lines[bad - 1]!r}")
+        values = ints
+    return values[:, 0] if ncols == 1 else values
+
+
+def _first_unparsable(rows: list[list[str]], kind: type) -> int:
+    """1-based line number of the first row holding a token ``kind`` cannot parse."""
+    for i, r in enumerate(rows):
+        try:
+            [kind(tok) for tok in r]
+        except ValueError:
+            return i + 1
+    raise AssertionError("no unparsable row")  # only called after a parse failed
+
+
+def _parse_shape(root: Path, name: str) -> PointCloud:
+    xyz = root / f"{name}.xyz"
+    points = _parse_table(xyz, 3, np.float64)
+    normals_path = root / f"{name}.normals"
+    normals = _parse_table(normals_path, 3, np.float64)
+    n = len(points)
+    if len(normals) != n:
+        raise PCPNetFormatError(f"{normals_path}: expected {n} normals (one per point of {xyz.name}), got {len(normals)}")
+    pidx_path = root / f"{name}.pidx"
+    pidx = _parse_table(pidx_path, 1, np.int64)
+    out = (pidx < 0) | (pidx >= n)
+    if out.any():
+        # The bad entry's line: pidx files have no blank lines in practice, but count them anyway.
+        rows = [i + 1 for i, line in enumerate(_read_lines(pidx_path)) if line.strip()]
+        bad = int(np.argmax(out))
+        raise PCPNetFormatError(
+            f"{pidx_path} line {rows[bad]}: expected an index in [0, {n}), got {pidx[bad]}"
+        )
+    curv_path = root / f"{name}.curv"
+    curv = None
+    if curv_path.exists():
+        curv = _parse_table(curv_path, 2, np.float64)
+        if len(curv) != n:
+            raise PCPNetFormatError(f"{curv_path}: expected {n} rows (one per point of {xyz.name}), got {len(curv)}")
+        curv = curv.astype(np.float32)
+    return PointCloud(name, points.astype(np.float32), normals.astype(np.float32), pidx, curv)
+
+
+# ----------------------------------------------------------------------------- cache
+
+
+def default_cache_dir() -> Path:
+    """``$ABLATE_CACHE`` if set, else ``~/.cache/ablate``."""
+    env = os.environ.get("ABLATE_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "ablate"
+
+
+def _cache_path(root: Path, name: str, cache_dir: Path | None) -> Path:
+    """Cache file for a shape: one folder per benchmark root, one key per set of source files."""
+    root = root.resolve()
+    folder = (cache_dir or default_cache_dir()) / "pcpnet" / hashlib.sha1(str(root).encode()).hexdigest()[:16]
+    key = hashlib.sha1(_CACHE_VERSION.encode())
+    for ext in ("xyz", "normals", "pidx", "curv"):
+        path = root / f"{name}.{ext}"
+        if path.exists():
+            st = path.stat()
+            key.update(f"{path}|{st.st_size}|{st.st_mtime_ns};".encode())
+    return folder / f"{name}.{key.hexdigest()[:16]}.npz"
+
+
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(file)`` on a temporary file beside ``path``, then move it into place."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_shape(root: str | Path, name: str, cache_dir: str | Path | None = None) -> PointCloud:
+    """Read shape ``name`` of the benchmark folder ``root`` (validated, cached).
+
+    cache_dir: where parsed arrays are kept; default ``$ABLATE_CACHE`` or ``~/.cache/ablate``.
+    Raises PCPNetFormatError for a missing or malformed file.
+    """
+    root = Path(root)
+    if not (root / f"{name}.xyz").is_file():
+        raise PCPNetFormatError(f"{root / (name + '.xyz')}: file not found")
+    cache = _cache_path(root, name, Path(cache_dir) if cache_dir is not None else None)
+    if cache.exists():
+        try:
+            with np.load(cache) as z:
+                curv = z["curv"] if "curv" in z.files else None
+                return PointCloud(name, z["points"], z["normals"], z["pidx"], curv)
+        except (OSError, ValueError, KeyError):
+            pass  # a corrupt cache entry is re-parsed and rewritten below
+    cloud = _parse_shape(root, name)
+    arrays = {"points": cloud.points, "normals": cloud.normals, "pidx": cloud.pidx}
+    if cloud.curv is not None:
+        arrays["curv"] = cloud.curv
+    try:
+        # Drop entries of earlier versions of the same files, so the cache does not grow.
+        for old in cache.parent.glob(f"{name}.*.npz"):
+            old.unlink(missing_ok=True)
+        atomic_write(cache, lambda f: np.savez(f, **arrays))
+    except OSError:
+        pass  # caching is an optimisation: an unwritable cache folder only costs speed
+    return cloud
+
+
+def read_shape_list(root: str | Path, list_file: str) -> list[str]:
+    """Shape names listed in ``root/list_file``, one a line, blank lines ignored."""
+    path = Path(root) / list_file
+    names = [line.strip() for line in _read_lines(path) if line.strip()]
+    if not names:
+        raise PCPNetFormatError(f"{path}: empty list, expected one shape name per line")
+    return names
+
+
+# ----------------------------------------------------------------------------- writing
+
+
+def _format_rows(values: np.ndarray, fmt: str) -> bytes:
+    """Rows of ``values`` (N, C) formatted with ``fmt`` per number, one row a line."""
+    values = np.asarray(values)
+    row = " ".join([fmt] * values.shape[1]) + "\n"
+    return ((row * len(values)) % tuple(values.ravel().tolist())).encode()
+
+
+def write_shape(root: str | Path, cloud: PointCloud) -> None:
+    """Write ``cloud`` as PCPNet text files into ``root``; each file atomically.
+
+    The .pidx file is written last, so its presence means the shape is complete.
+    """
+    root = Path(root)
+    files = [("xyz", cloud.points, "%.6f"), ("normals", cloud.normals, "%.6f")]
+    if cloud.curv is not None:
+        files.append(("curv", cloud.curv, "%.6f"))
+    files.append(("pidx", np.asarray(cloud.pidx, dtype=np.int64)[:, None], "%d"))
+    for ext, values, fmt in files:
+        data = _format_rows(values, fmt)
+        atomic_write(root / f"{cloud.name}.{ext}", lambda f: f.write(data))
+
+
+def write_shape_list(root: str | Path, list_file: str, names: list[str]) -> None:
+    """Write a list file naming ``names`` one a line, atomically."""
+    data = "".join(f"{n}\n" for n in names).encode()
+    atomic_write(Path(root) / list_file, lambda f: f.write(data))
+
+
+def check_benchmark(root: str | Path) -> None:
+    """Raise PCPNetFormatError (one line) unless ``root`` holds the training and test lists."""
+    root = Path(root)
+    expected = [TRAIN_LIST, *SPLITS.values()]
+    if not root.is_dir():
+        raise PCPNetFormatError(f"{root}: benchmark folder not found (expected a PCPNet folder with {', '.join(expected)})")
+    missing = [f for f in expected if not (root / f).is_file()]
+    if missing:
+        raise PCPNetFormatError(
+            f"{root}: not a complete PCPNet benchmark, missing {', '.join(missing)} "
+            f"(expected {', '.join(expected)})"
+        )

@@ -1,0 +1,1 @@
+"""Pure, batched tensor geometry: PCA frames and normals, weighted n-jet fits."""

@@ -1,0 +1,85 @@
+"""The LightningModule: trains a NormalEstimator with its loss and predicts
+world-frame normals for evaluation. Classic (parameter-free) estimators use
+the same predict path without training."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import lightning as L
+import torch
+from torch import nn
+
+from ablate.data.patches import to_world
+
+
+def unoriented_angle_deg(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Angle between unit vectors up to sign, degrees. a, b: (B, 3) -> (B,)."""
+    cos = (a * b).sum(-1).abs().clamp(max=1.0)
+    return torch.rad2deg(torch.arccos(cos))
+
+
+class NormalEstimationModule(L.LightningModule):
+    """Wraps an estimator (model/estimator.py) and its loss for Lightning.
+
+    optimizer / scheduler are factories (Hydra ``_partial_``) taking the
+    parameters / the optimizer; scheduler may be None.
+    """
+
+    def __init__(
+        self,
+        estimator: nn.Module,
+        loss: nn.Module | None = None,
+        optimizer: Callable | None = None,
+        scheduler: Callable | None = None,
+    ):
+        super().__init__()
+        self.estimator = estimator
+        self.loss = loss
+        self.optimizer_factory = optimizer
+        self.scheduler_factory = scheduler
+        self._epoch_weights: list[torch.Tensor] = []
+
+    @property
+    def trainable(self) -> bool:
+        return any(p.requires_grad for p in self.estimator.parameters())
+
+    def forward(self, points: torch.Tensor):
+        return self.estimator(points)
+
+    def training_step(self, batch, batch_idx):
+        out = self.estimator(batch["points"])
+        losses = self.loss(out, batch["normal"])
+        batch_size = batch["points"].shape[0]
+        self.log_dict({f"train/{k}": v for k, v in losses.items()}, batch_size=batch_size, prog_bar=False)
+        self.log("train/loss", losses["total"], batch_size=batch_size, prog_bar=True)
+        if batch_idx == 0:
+            self._epoch_weights.append(out.weights.detach().flatten().cpu())
+        return losses["total"]
+
+    def on_train_epoch_end(self):
+        experiment = getattr(self.logger, "experiment", None)
+        if self._epoch_weights and hasattr(experiment, "add_histogram"):
+            experiment.add_histogram("train/weights", torch.cat(self._epoch_weights), self.current_epoch)
+        self._epoch_weights.clear()
+
+    def validation_step(self, batch, batch_idx):
+        out = self.estimator(batch["points"])
+        angle = unoriented_angle_deg(out.normal, batch["normal"])
+        batch_size = batch["points"].shape[0]
+        self.log("val/rmse", angle.pow(2).mean().sqrt(), batch_size=batch_size, prog_bar=True)
+        self.log("val/pgp10", (angle < 10).float().mean(), batch_size=batch_size)
+
+    def predict_step(self, batch, batch_idx, dataloader_idx=0):
+        out = self.estimator(batch["points"])
+        return {
+            "shape": batch["shape"].cpu(),
+            "index": batch["index"].cpu(),
+            "normal": to_world(out.normal.float(), batch["rotation"]).cpu(),
+        }
+
+    def configure_optimizers(self):
+        optimizer = self.optimizer_factory(self.parameters())
+        if self.scheduler_factory is None:
+            return optimizer
+        return {"optimizer": optimizer, "lr_scheduler": self.scheduler_factory(optimizer)}

@@ -1,0 +1,165 @@
+"""Read run folders (written by the runner) into tidy DataFrames.
+
+A run folder is any directory under ``runs/`` holding ``summary.json``, ``metrics.csv`` or a
+Hydra ``.hydra/`` folder; the last two catch runs killed before they wrote a summary. Nothing in
+here raises on a bad run: problems end up in the ``status``/``error`` columns of
+:func:`collect_status` so the report can list them.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+SPLITS = ("None", "0.00125", "0.006", "0.012", "Gradient", "Stripes")
+METRICS = ("rmse", "pgp5", "pgp10")
+SETTINGS = ("method", "points_per_patch", "k", "neighbors", "jet_order", "update", "selection")
+CONFIG_COLUMNS = (
+    "run_dir", "experiment", *SETTINGS, "budget", "data", "builder_version", "data_seed",
+    "seed", "config_hash", "git_commit", "finished",
+)
+RESULT_COLUMNS = (*CONFIG_COLUMNS, "split", "shape", *METRICS, "n_points")
+STATUS_COLUMNS = (*CONFIG_COLUMNS, "status", "error")
+
+# Columns that must stay text when read back from CSV: "None" is a split name, not a missing
+# value, "0.00125" is a split name, not a float, and a hash like "1234e567" is not a number.
+TEXT_COLUMNS = (
+    "run_dir", "experiment", "method", "selection", "budget", "data", "builder_version",
+    "config_hash", "git_commit", "finished", "split", "shape",
+)
+_RUN_MARKERS = ("summary.json", "metrics.csv", ".hydra")
+
+
+def find_run_dirs(runs_dir: Path) -> list[Path]:
+    """Every folder under ``runs_dir`` that looks like a run folder, sorted."""
+    found = {p.parent for marker in _RUN_MARKERS for p in Path(runs_dir).rglob(marker)}
+    # A ".hydra" folder inside a run is itself no run.
+    return sorted(d for d in found if d.name != ".hydra")
+
+
+def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.DataFrame:
+    """Read a metrics/results CSV keeping split names and hashes as text."""
+    text = {c: str for c in TEXT_COLUMNS if c in columns}
+    frame = pd.read_csv(path, dtype=text, keep_default_na=False, na_values=[""])
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{path.name} lacks columns {', '.join(missing)}")
+    return frame
+
+
+def _config(summary: dict, run_dir: str) -> dict:
+    """The configuration columns of one run, from its summary (absent keys become None)."""
+    settings = summary.get("settings") or {}
+    data = summary.get("data") or {}
+    return {
+        "run_dir": run_dir,
+        "experiment": summary.get("experiment"),
+        **{key: settings.get(key) for key in SETTINGS},
+        "budget": summary.get("budget"),
+        "data": data.get("name"),
+        "builder_version": data.get("builder_version"),
+        "data_seed": data.get("seed"),
+        "seed": summary.get("seed"),
+        "config_hash": summary.get("config_hash"),
+        "git_commit": summary.get("git_commit"),
+        "finished": summary.get("finished"),
+    }
+
+
+def _read_summary(run_dir: Path) -> tuple[dict, str, str | None]:
+    """(summary, status, error) of a run folder; unreadable summaries are 'malformed'."""
+    path = run_dir / "summary.json"
+    if not path.exists():
+        return {}, "no summary", "summary.json missing (run killed or still starting)"
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        return {}, "malformed", f"summary.json unreadable: {exc}"
+    if not isinstance(summary, dict):
+        return {}, "malformed", "summary.json is not a JSON object"
+    return summary, str(summary.get("status")), summary.get("error")
+
+
+def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
+    """Status record of one run folder and, for a complete run, its per-shape results."""
+    summary, status, error = _read_summary(run_dir)
+    record = {**_config(summary, str(run_dir.relative_to(runs_dir))), "status": status,
+              "error": error}
+    if status != "complete":
+        return record, None
+    try:
+        metrics = read_table(run_dir / "metrics.csv", ("split", "shape", *METRICS, "n_points"))
+    except (OSError, ValueError, pd.errors.ParserError) as exc:
+        record.update(status="malformed", error=f"complete but metrics.csv unusable: {exc}")
+        return record, None
+    config = {key: record[key] for key in CONFIG_COLUMNS}
+    return record, metrics.assign(**config)[list(RESULT_COLUMNS)]
+
+
+def load_runs(runs_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per-shape results of complete runs, status of every run folder) under ``runs_dir``."""
+    runs_dir = Path(runs_dir)
+    records, frames = [], []
+    for run_dir in find_run_dirs(runs_dir):
+        record, metrics = read_run(run_dir, runs_dir)
+        records.append(record)
+        if metrics is not None:
+            frames.append(metrics)
+    results = pd.concat(frames, ignore_index=True) if frames else empty_results()
+    return results, pd.DataFrame(records, columns=list(STATUS_COLUMNS))
+
+
+def collect_runs(runs_dir: Path) -> pd.DataFrame:
+    """One row per (complete run, test shape) with the run's configuration columns."""
+    return load_runs(runs_dir)[0]
+
+
+def collect_status(runs_dir: Path) -> pd.DataFrame:
+    """One row per run folder with its status and error, complete or not."""
+    return load_runs(runs_dir)[1]
+
+
+def empty_results() -> pd.DataFrame:
+    """A results frame with no rows but all columns."""
+    return pd.DataFrame(columns=list(RESULT_COLUMNS))
+
+
+def choose_benchmark(frame: pd.DataFrame, data: str | None, budget: str | None
+                     ) -> tuple[str | None, str | None, str | None]:
+    """(data, budget, note): the given ones, or the (data, budget) pair with the most runs.
+
+    One report mixes no benchmarks or budgets: numbers from a CPU smoke budget next to a full
+    training would be meaningless. When the caller chose none and several are present, the
+    pair with most run folders wins and the note says which others were left out.
+    """
+    rows = frame
+    if data is not None:
+        rows = rows[rows["data"] == data]
+    if budget is not None:
+        rows = rows[rows["budget"] == budget]
+    counts = rows.groupby(["data", "budget"]).size().sort_values(ascending=False, kind="stable")
+    if counts.empty or (data is not None and budget is not None):
+        return data, budget, None
+    chosen = counts.index[0]
+    note = None
+    if len(counts) > 1:
+        others = ", ".join(f"{d}/{b} ({n} runs)" for (d, b), n in counts.iloc[1:].items())
+        note = (f"several benchmarks/budgets present; reporting {chosen[0]}/{chosen[1]} "
+                f"({counts.iloc[0]} runs), left out: {others} (choose with --data/--budget)")
+    return chosen[0], chosen[1], note
+
+
+def filter_benchmark(frame: pd.DataFrame, data: str | None, budget: str | None,
+                     keep_unknown: bool = False) -> pd.DataFrame:
+    """Rows of ``frame`` for one benchmark and budget (None keeps all).
+
+    ``keep_unknown`` keeps rows whose benchmark/budget is not known (a run killed before it
+    wrote its summary), so the status list still shows them.
+    """
+    keep = pd.Series(True, index=frame.index)
+    for column, wanted in (("data", data), ("budget", budget)):
+        if wanted is not None:
+            keep &= (frame[column] == wanted) | (keep_unknown & frame[column].isna())
+    return frame[keep]

@@ -1,0 +1,188 @@
+"""Write built tables as Markdown, LaTeX (booktabs, via pandas' Styler) and CSV, with provenance."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pandas as pd
+
+from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, TableResult
+
+# pdflatex reads UTF-8, but these marks are safer as LaTeX's own spellings.
+_LATEX_MARKS = {"±": r"$\pm$", "—": "---", "–": "--"}
+# Captions are not table cells, so Styler does not escape them; these are the characters the
+# captions can hold that LaTeX would misread.
+_CAPTION_ESCAPES = {"%": r"\%", "&": r"\&", "_": r"\_", "#": r"\#"}
+SIGNIFICANCE_NOTE = (
+    f"Paired two-sided Wilcoxon signed-rank test over test shapes on per-shape RMSE "
+    f"(averaged over seeds), each column against the baseline of the same r; significant = "
+    f"p below {ALPHA}; n/a below {MIN_PAIRS} non-tied pairs. gain = baseline Average RMSE minus "
+    f"the column's (degrees); seed std = std of the Average over seeds (NaN with one seed)."
+)
+
+
+@dataclass
+class Provenance:
+    """Where the numbers came from, as lines of text."""
+
+    lines: list[str]
+    runs: pd.DataFrame  # one row per run folder: run_dir, experiment, seed, hash, commit, status
+
+
+def git_head() -> str:
+    """The commit of the ablate code building the report, or 'unknown' without git."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
+                             capture_output=True, text=True, timeout=10, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip()
+
+
+def _values(frame: pd.DataFrame, column: str) -> str:
+    """The distinct values of a column, comma-separated, or 'unknown'."""
+    values = sorted({str(v) for v in frame[column].dropna()})
+    return ", ".join(values) if values else "unknown"
+
+
+def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: str | None
+               ) -> Provenance:
+    """Provenance of a report built from ``results`` (complete runs) and ``status`` (all)."""
+    lines = [
+        f"Source: {source}",
+        f"Data: {_values(results, 'data')} (builder version {_values(results, 'builder_version')}, "
+        f"data seed {_values(results, 'data_seed')})",
+        f"Budget: {_values(results, 'budget')}",
+        f"Seeds: {_values(results, 'seed')}",
+        f"Runs: {results['run_dir'].nunique()} complete of {len(status)} run folders",
+        f"Run commits: {_values(results, 'git_commit')}",
+        f"Report built at commit {git_head()} on "
+        f"{datetime.now(timezone.utc).isoformat(timespec='seconds')}",
+    ]
+    if note:
+        lines.append(f"Note: {note}")
+    columns = ["run_dir", "experiment", "seed", "config_hash", "git_commit", "status", "error"]
+    return Provenance(lines, status[columns].sort_values("run_dir"))
+
+
+def to_latex(text: pd.DataFrame, bold: pd.DataFrame | None, caption: str, label: str) -> str:
+    """A booktabs table float of display strings, bold where ``bold`` is True."""
+    styler = text.style.format(_latex_marks, escape="latex").format_index(escape="latex", axis=0)
+    styler = styler.format_index(escape="latex", axis=1)
+    if bold is not None:
+        styler = styler.apply(lambda _: bold.map(lambda b: "textbf:--rwrap;" if b else ""),
+                              axis=None)
+    # Wide tables (Table 1 has 22 columns) stay readable in a smaller font.
+    styler = styler.set_table_styles([{"selector": "small", "props": ":;"}])
+    return styler.to_latex(hrules=True, caption=_replace(caption, _CAPTION_ESCAPES),
+                           label=label, position="htbp", position_float="centering",
+                           column_format="l" + "r" * text.shape[1])
+
+
+def _replace(value: str, replacements: dict[str, str]) -> str:
+    for old, new in replacements.items():
+        value = value.replace(old, new)
+    return value
+
+
+def _latex_marks(value: str) -> str:
+    return _replace(value, _LATEX_MARKS)
+
+
+def to_markdown(text: pd.DataFrame, bold: pd.DataFrame | None) -> str:
+    """A Markdown table of display strings, bold where ``bold`` is True."""
+    if bold is not None:
+        text = text.where(~bold, "**" + text + "**")
+    return text.to_markdown(stralign="right")
+
+
+def significance_text(frame: pd.DataFrame) -> pd.DataFrame:
+    """The significance frame with numbers formatted for display."""
+    def num(value: float, spec: str) -> str:
+        return "n/a" if math.isnan(value) else format(value, spec)
+
+    shown = frame.set_index("column")
+    for column in ("gain_deg", "seed_std", "baseline_seed_std"):
+        shown[column] = shown[column].map(lambda v: num(v, ".2f"))
+    shown["p_value"] = shown["p_value"].map(lambda v: num(v, ".3g"))
+    return shown.astype(str)
+
+
+def _list(lines: list[str], empty: str) -> str:
+    return "\n".join(f"- {line}" for line in lines) if lines else empty
+
+
+def table_markdown(result: TableResult, prov: Provenance) -> str:
+    """The whole Markdown file of one table."""
+    parts = [f"# {result.spec.title}", "", "\n".join(f"> {line}  " for line in prov.lines), "",
+             "Bold: best of our columns per row. Columns prefixed `paper:` are the paper's "
+             "reported RMSE, for reference only. Cells: mean ± std over seeds (one seed: the "
+             "value); — = no results.", ""]
+    for metric, table in result.metrics.items():
+        parts += [f"## {METRIC_TITLES[metric]}", "", to_markdown(table.text, table.bold), ""]
+    if not result.significance.empty:
+        parts += ["## Significance (RMSE)", "", SIGNIFICANCE_NOTE, "",
+                  significance_text(result.significance).to_markdown(stralign="right"), ""]
+    parts += ["## Missing", "", _list(result.missing, "Nothing missing."), ""]
+    return "\n".join(parts)
+
+
+def table_latex(result: TableResult, prov: Provenance) -> str:
+    """The whole LaTeX file of one table: a comment block, then one float per metric."""
+    spec = result.spec
+    parts = [f"% {spec.title}", *(f"% {line}" for line in prov.lines),
+             *(f"% missing: {line}" for line in result.missing), ""]
+    for metric, table in result.metrics.items():
+        parts.append(to_latex(table.text, table.bold, f"{spec.title}: {METRIC_TITLES[metric]}",
+                              f"tab:{spec.name}-{metric}"))
+    if not result.significance.empty:
+        parts.append(to_latex(significance_text(result.significance), None,
+                              f"{spec.title}: significance. {SIGNIFICANCE_NOTE}",
+                              f"tab:{spec.name}-significance"))
+    return "\n".join(parts)
+
+
+def table_csv(result: TableResult) -> pd.DataFrame:
+    """The numbers of every metric of one table, long format."""
+    return pd.concat([t.numbers.assign(metric=m) for m, t in result.metrics.items()],
+                     ignore_index=True)
+
+
+def write_table(result: TableResult, prov: Provenance, out: Path) -> list[Path]:
+    """Write <name>.md, .tex, .csv (and <name>_significance.csv); return the paths."""
+    name = result.spec.name
+    paths = [out / f"{name}.md", out / f"{name}.tex", out / f"{name}.csv"]
+    paths[0].write_text(table_markdown(result, prov))
+    paths[1].write_text(table_latex(result, prov))
+    table_csv(result).to_csv(paths[2], index=False)
+    if not result.significance.empty:
+        paths.append(out / f"{name}_significance.csv")
+        result.significance.to_csv(paths[-1], index=False)
+    return paths
+
+
+def failed_lines(status: pd.DataFrame) -> list[str]:
+    """One line per run folder that is not complete, with its error."""
+    bad = status[status["status"] != "complete"]
+    return [f"{row.run_dir}: {row.status}: {row.error}" for row in bad.itertuples()]
+
+
+def write_readme(results: list[TableResult], prov: Provenance, out: Path) -> Path:
+    """reports/README.md: provenance, the tables, what is missing, which runs failed, all runs."""
+    parts = ["# ablate report", "", *(f"- {line}" for line in prov.lines), "", "## Tables", ""]
+    for result in results:
+        filled, total = result.cells()
+        parts.append(f"- [{result.spec.title}]({result.spec.name}.md): {filled}/{total} "
+                     f"RMSE cells filled")
+    parts += ["", "## Missing", ""]
+    parts += [f"- {r.spec.name}: {line}" for r in results for line in r.missing] or ["None."]
+    parts += ["", "## Failed or incomplete runs", "", _list(failed_lines(prov.runs), "None."),
+              "", "## Runs", "", prov.runs.to_markdown(index=False) if len(prov.runs) else
+              "No run folders.", ""]
+    path = out / "README.md"
+    path.write_text("\n".join(parts))
+    return path

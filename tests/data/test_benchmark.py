@@ -1,0 +1,92 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ablate.data.benchmark import BUILDER_VERSION, MARKER, PARTIAL, BenchmarkConfigError, ensure_benchmark
+from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, check_benchmark, read_shape, read_shape_list
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def folder_bytes(root: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(root.iterdir())}
+
+
+def test_lists_and_variants(tiny_benchmark):
+    check_benchmark(tiny_benchmark)
+    train = read_shape_list(tiny_benchmark, TRAIN_LIST)
+    assert train[:4] == ["box", "box_noise_white_1.00e-02", "box_noise_white_5.00e-02", "box_noise_white_1.00e-01"]
+    assert len(train) == 8
+    assert read_shape_list(tiny_benchmark, SPLITS["None"]) == ["octahedron", "ellipsoid", "sphere_analytic"]
+    assert read_shape_list(tiny_benchmark, SPLITS["0.012"])[-1] == "sphere_analytic_noise_white_1.00e-01"
+    assert read_shape_list(tiny_benchmark, SPLITS["Gradient"]) == ["octahedron_ddist_minmax", "ellipsoid_ddist_minmax"]
+    assert read_shape_list(tiny_benchmark, SPLITS["Stripes"]) == [
+        "octahedron_ddist_minmax_layers",
+        "ellipsoid_ddist_minmax_layers",
+    ]
+    assert len(read_shape_list(tiny_benchmark, VALIDATION_LIST)) == 4
+    marker = json.loads((tiny_benchmark / MARKER).read_text())
+    assert marker["n_points"] == 2000 and marker["seed"] == 7
+
+
+def test_clouds(tiny_benchmark, tmp_path):
+    clean = read_shape(tiny_benchmark, "octahedron", tmp_path)
+    noisy = read_shape(tiny_benchmark, "octahedron_noise_white_1.00e-01", tmp_path)
+    assert clean.points.shape == (2000, 3) and clean.pidx.shape == (50,)
+    assert len(np.unique(clean.pidx)) == 50
+    np.testing.assert_array_equal(clean.pidx, noisy.pidx)  # one draw for every cloud
+    # A noisy cloud is the clean sample (same random state) plus noise; normals are its faces'.
+    np.testing.assert_array_equal(clean.normals, noisy.normals)
+    sigma = 0.1 / (4.2 * np.sqrt(3)) * 2.0  # octahedron: bounding box side 2
+    assert np.std(noisy.points - clean.points) == pytest.approx(sigma, rel=0.05)
+    np.testing.assert_allclose(np.abs(clean.points).sum(1), 1, atol=1e-5)  # on the octahedron
+
+
+def test_deterministic_and_resume(tiny_benchmark, tiny_builder, tiny_params, tmp_path):
+    again = tiny_builder(tmp_path / "again")
+    assert folder_bytes(again) == folder_bytes(tiny_benchmark)
+    # An interrupted build (no marker, a cloud half written) is resumed to the same bytes.
+    (again / MARKER).unlink()
+    (again / "torus.pidx").unlink()
+    (again / "torus.xyz").write_text("garbage\n")
+    params = {k: tiny_params[k] for k in ("seed", "n_points", "n_eval")}
+    shapes = {k: tiny_params[k] for k in ("train", "test", "analytic", "validation")}
+    (again / PARTIAL).write_text(json.dumps({"builder_version": BUILDER_VERSION, **params, "shapes": shapes, "source": ""}))
+    tiny_builder(again)
+    assert folder_bytes(again) == folder_bytes(tiny_benchmark)
+
+
+def test_ensure_benchmark_errors(tmp_path, tiny_benchmark, tiny_params):
+    with pytest.raises(BenchmarkConfigError, match="/nonexistent"):
+        ensure_benchmark({"kind": "meshes", "root": str(tmp_path / "m"), "mesh_dir": "/nonexistent", "train": ["a"], "test": ["b"]})
+    (tmp_path / "meshes").mkdir()
+    with pytest.raises(BenchmarkConfigError, match="wolf"):
+        ensure_benchmark({"kind": "meshes", "root": str(tmp_path / "m"), "mesh_dir": str(tmp_path / "meshes"), "train": ["wolf"], "test": ["b"]})
+    with pytest.raises(BenchmarkConfigError, match="not found"):
+        ensure_benchmark({"kind": "pcpnet", "root": str(tmp_path / "none")})
+    with pytest.raises(BenchmarkConfigError, match="other parameters"):
+        ensure_benchmark({"kind": "procedural", "root": str(tiny_benchmark), **{**tiny_params, "n_points": 3000}})
+    assert ensure_benchmark({"kind": "procedural", "root": str(tiny_benchmark), **tiny_params}) == tiny_benchmark
+    assert ensure_benchmark({"kind": "pcpnet", "root": str(tiny_benchmark)}) == tiny_benchmark
+
+
+def run_build(*overrides: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ablate.build", *overrides], cwd=REPO, capture_output=True, text=True, timeout=120)
+
+
+def test_build_cli(tmp_path):
+    out = tmp_path / "proc"
+    result = run_build("data=procedural", f"data.root={out}", "data.n_points=2000", "data.n_eval=50", "data.progress=false")
+    assert result.returncode == 0, result.stderr
+    check_benchmark(out)
+    assert str(out) in result.stdout
+    bad = run_build("data=meshes", "data.mesh_dir=/nonexistent", f"data.root={tmp_path / 'm'}")
+    assert bad.returncode == 2
+    lines = bad.stderr.strip().splitlines()
+    assert len(lines) == 1 and "/nonexistent" in lines[0] and "Traceback" not in bad.stderr

@@ -1,0 +1,72 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from ablate.data.datamodule import PatchDataModule
+from ablate.data.pcpnet import SPLITS
+
+
+@pytest.fixture
+def dm(tiny_benchmark, tmp_path):
+    module = PatchDataModule(tiny_benchmark, points_per_patch=32, patches_per_shape=20, batch_size=16, seed=3, cache_dir=tmp_path)
+    module.setup()
+    return module
+
+
+def test_setup(dm):
+    assert list(dm.splits) == list(SPLITS)
+    assert dm.test_names[:3] == ["octahedron", "ellipsoid", "sphere_analytic"]
+    assert len(dm.test_names) == len(set(dm.test_names)) == 3 * 4 + 2 * 2
+    assert dm.val_names[0] == "octahedron" and len(dm.val_names) == 4
+    assert set(dm.test_clouds) == set(dm.test_names)
+
+
+def test_train_batches(dm):
+    loader = dm.train_dataloader()
+    batches = list(loader)
+    assert len(batches) == len(loader) == int(np.ceil(8 * 20 / 16))
+    b = batches[0]
+    assert b["points"].shape == (16, 32, 3) and b["points"].dtype == torch.float32
+    assert b["normal"].shape == (16, 3) and b["rotation"].shape == (16, 3, 3)
+    assert b["shape"].dtype == torch.int64 and b["index"].dtype == torch.int64
+    # The normal is the query point's ground truth in the local frame.
+    for i in range(4):
+        cloud = dm.cloud(dm.train_names[b["shape"][i]])
+        gt = torch.from_numpy(cloud.normals[b["index"][i]])
+        torch.testing.assert_close(b["rotation"][i] @ b["normal"][i], gt, atol=1e-5, rtol=0)
+    shapes = torch.cat([x["shape"] for x in batches])
+    assert torch.bincount(shapes).tolist() == [20] * 8
+    assert len(set(shapes[:16].tolist())) > 1  # shuffled across clouds
+
+
+def _draw(loader) -> torch.Tensor:
+    return torch.cat([torch.stack([b["shape"], b["index"]], 1) for b in loader])
+
+
+def test_epochs_differ_and_reproduce(dm, tiny_benchmark, tmp_path):
+    loader = dm.train_dataloader()
+    first = _draw(loader)
+    loader.sampler.set_epoch(1)  # as Lightning does at each epoch start
+    second = _draw(loader)
+    assert not torch.equal(first, second)
+    loader.sampler.set_epoch(0)
+    assert torch.equal(_draw(loader), first)
+    other = PatchDataModule(tiny_benchmark, 32, 20, 16, seed=3, cache_dir=tmp_path)
+    assert torch.equal(_draw(other.train_dataloader()), first)
+    val = dm.val_dataloader()
+    assert torch.equal(_draw(val), _draw(val))  # a fixed draw
+
+
+def test_test_loader_order(dm):
+    pairs = _draw(dm.test_dataloader())
+    expected = [(s, i) for s, name in enumerate(dm.test_names) for i in dm.cloud(name).pidx]
+    assert pairs.tolist() == [list(p) for p in expected]
+    for b in dm.test_dataloader():
+        assert len(set(b["shape"].tolist())) == 1  # a batch holds one shape
+    subset = PatchDataModule(dm.root, 32, 20, 16, eval_points=10)
+    batches = list(subset.iter_test_patches(names=["ellipsoid"]))
+    index = torch.cat([b["index"] for b in batches])
+    assert index.tolist() == dm.cloud("ellipsoid").pidx[:10].tolist()
+    assert set(torch.cat([b["shape"] for b in batches]).tolist()) == {dm.test_names.index("ellipsoid")}

@@ -1,0 +1,132 @@
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ablate.data.pcpnet import (
+    SPLITS,
+    TRAIN_LIST,
+    PCPNetFormatError,
+    PointCloud,
+    check_benchmark,
+    read_shape,
+    read_shape_list,
+    write_shape,
+    write_shape_list,
+)
+
+OFFICIAL = Path("/work/shared/data/pcpnet")
+
+
+def small_cloud(name="blob", n=40, curv=True) -> PointCloud:
+    rng = np.random.default_rng(0)
+    normals = rng.normal(size=(n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return PointCloud(
+        name,
+        rng.normal(size=(n, 3)).astype(np.float32),
+        normals.astype(np.float32),
+        rng.choice(n, 10, replace=False).astype(np.int64),
+        rng.normal(size=(n, 2)).astype(np.float32) if curv else None,
+    )
+
+
+def test_round_trip(tmp_path):
+    cloud = small_cloud()
+    write_shape(tmp_path, cloud)
+    back = read_shape(tmp_path, "blob", cache_dir=tmp_path / "cache")
+    np.testing.assert_allclose(back.points, cloud.points, atol=1e-6)
+    np.testing.assert_allclose(back.normals, cloud.normals, atol=1e-6)
+    np.testing.assert_allclose(back.curv, cloud.curv, atol=1e-6)
+    np.testing.assert_array_equal(back.pidx, cloud.pidx)
+    assert back.points.dtype == np.float32 and back.pidx.dtype == np.int64
+    assert not list(tmp_path.glob("*.tmp"))  # atomic writes leave no temporaries
+
+
+def test_cache_follows_file_changes(tmp_path):
+    write_shape(tmp_path, small_cloud(curv=False))
+    cache = tmp_path / "cache"
+    assert read_shape(tmp_path, "blob", cache).curv is None
+    changed = small_cloud(n=50, curv=False)
+    write_shape(tmp_path, changed)
+    np.testing.assert_allclose(read_shape(tmp_path, "blob", cache).points, changed.points, atol=1e-6)
+    assert len(list(cache.rglob("blob.*.npz"))) == 1
+
+
+@pytest.mark.skipif(not OFFICIAL.is_dir(), reason="official armadillo not available")
+def test_official_armadillo(tmp_path):
+    cache = tmp_path / "cache"
+    cloud = read_shape(OFFICIAL, "armadillo100k", cache_dir=cache)
+    assert cloud.points.shape == (100_000, 3) and cloud.normals.shape == (100_000, 3)
+    assert cloud.pidx.shape == (5000,) and cloud.pidx.min() >= 0 and cloud.pidx.max() < 100_000
+    assert cloud.pidx[0] == 32021  # first line of the file: 0-based, in file order
+    assert cloud.curv.shape == (100_000, 2)
+    np.testing.assert_allclose(np.linalg.norm(cloud.normals, axis=1), 1, atol=1e-4)
+    t0 = time.perf_counter()
+    again = read_shape(OFFICIAL, "armadillo100k", cache_dir=cache)
+    assert time.perf_counter() - t0 < 1.0
+    np.testing.assert_array_equal(again.points, cloud.points)
+
+
+def _write(path: Path, text: str) -> None:
+    path.write_text(text)
+
+
+@pytest.mark.parametrize(
+    "ext, text, expected",
+    [
+        ("xyz", "0 0 0\n1 1\n", "line 2"),
+        ("xyz", "0 0 0\n1 nan 1\n", "line 2"),
+        ("xyz", "0 0 0\n1 1 1\n2 2 inf\n", "line 3"),
+        ("xyz", "0 0 0\n1 x 1\n", "line 2"),
+        ("normals", "0 0 1\n", "expected 2 normals"),
+        ("pidx", "0\n5\n", "line 2"),
+        ("pidx", "0\n1.5\n", "line 2"),
+        ("curv", "0 0\n0 0\n0 0\n", "expected 2 rows"),
+    ],
+)
+def test_malformed(tmp_path, ext, text, expected):
+    _write(tmp_path / "s.xyz", "0 0 0\n1 1 1\n")
+    _write(tmp_path / "s.normals", "0 0 1\n0 0 1\n")
+    _write(tmp_path / "s.pidx", "0\n1\n")
+    _write(tmp_path / f"s.{ext}", text)
+    with pytest.raises(PCPNetFormatError) as err:
+        read_shape(tmp_path, "s", cache_dir=tmp_path / "cache")
+    assert f"s.{ext}" in str(err.value) and expected in str(err.value)
+
+
+def test_missing_file(tmp_path):
+    _write(tmp_path / "s.xyz", "0 0 0\n")
+    with pytest.raises(PCPNetFormatError, match=r"s\.normals: file not found"):
+        read_shape(tmp_path, "s", cache_dir=tmp_path / "cache")
+    with pytest.raises(PCPNetFormatError, match=r"nothing\.xyz: file not found"):
+        read_shape(tmp_path, "nothing", cache_dir=tmp_path / "cache")
+
+
+def test_shape_lists(tmp_path):
+    write_shape_list(tmp_path, "a.txt", ["x", "y"])
+    (tmp_path / "b.txt").write_text("x\n\n  y \n\n")
+    assert read_shape_list(tmp_path, "a.txt") == read_shape_list(tmp_path, "b.txt") == ["x", "y"]
+    (tmp_path / "empty.txt").write_text("\n \n")
+    with pytest.raises(PCPNetFormatError, match="empty.txt"):
+        read_shape_list(tmp_path, "empty.txt")
+    with pytest.raises(PCPNetFormatError, match="missing.txt"):
+        read_shape_list(tmp_path, "missing.txt")
+
+
+def test_check_benchmark(tmp_path, tiny_benchmark):
+    with pytest.raises(PCPNetFormatError, match="not found"):
+        check_benchmark(tmp_path / "nope")
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_benchmark, copy)
+    check_benchmark(copy)
+    (copy / SPLITS["Stripes"]).unlink()
+    (copy / TRAIN_LIST).unlink()
+    with pytest.raises(PCPNetFormatError) as err:
+        check_benchmark(copy)
+    message = str(err.value)
+    assert "\n" not in message and SPLITS["Stripes"] in message and TRAIN_LIST in message

@@ -1,0 +1,45 @@
+"""Synthetic run folders for the report tests, written as the runner's contract says.
+
+Every split holds two shapes whose RMSE sits symmetrically around the run's level, so the
+split mean is exactly the level while per-shape values still differ (the Wilcoxon test needs
+non-tied differences).
+"""
+
+from __future__ import annotations
+
+import json
+import zlib
+from pathlib import Path
+
+import pandas as pd
+
+from ablate.report.collect import SPLITS
+
+SHAPES = ("a", "b")
+
+
+def write_run(root: Path, rel: str, experiment: str, settings: dict, seed: int, level: float,
+              pgp: float = 0.5, status: str = "complete", error: str | None = None,
+              data: str = "meshes", budget: str = "cpu", spread: float = 0.1) -> Path:
+    """Write one run folder; every split's mean RMSE is ``level``, every PGP is ``pgp``."""
+    run = root / rel
+    run.mkdir(parents=True)
+    full = {"method": "learned", "points_per_patch": 256, "k": 256, "neighbors": 18,
+            "jet_order": 3, "update": False, "selection": "none", **settings}
+    summary = {
+        "status": status, "error": error, "experiment": experiment,
+        "config_hash": f"{zlib.crc32(rel.encode()):010x}", "git_commit": "c0ffee", "seed": seed,
+        "started": "2025-01-01T00:00:00", "finished": "2025-01-01T01:00:00", "machine": {},
+        "budget": budget, "data": {"name": data, "root": "/data", "builder_version": "1",
+                                   "seed": 0},
+        "settings": full, "splits": {}, "average": {},
+    }
+    (run / "summary.json").write_text(json.dumps(summary))
+    if status == "complete":
+        rows = [{"split": split, "shape": f"{shape}_{split}",
+                 "rmse": level + sign * spread * (i + 1), "pgp5": pgp, "pgp10": pgp,
+                 "n_points": 100}
+                for i, split in enumerate(SPLITS)
+                for shape, sign in zip(SHAPES, (1, -1))]
+        pd.DataFrame(rows).to_csv(run / "metrics.csv", index=False)
+    return run

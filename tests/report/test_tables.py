@@ -1,0 +1,136 @@
+"""Cell numbers, formats, bolding, reference columns, improvement and significance."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ablate.report import build_report, reference
+from ablate.report.__main__ import main
+from ablate.report.tables import (AVERAGE, IMPROVEMENT, MISSING, TABLE3, format_cell,
+                                  improvement, paired_test)
+
+
+@pytest.fixture
+def report(runs, tmp_path):
+    return build_report(runs, tmp_path / "reports")
+
+
+def _table(report, name):
+    return next(t for t in report.tables if t.spec.name == name)
+
+
+def test_cell_format():
+    assert format_cell(5.0, math.sqrt(2), 2) == "5.00 ± 1.41"
+    assert format_cell(5.333, math.nan, 1) == "5.33"
+    assert format_cell(math.nan, math.nan, 0) == MISSING
+
+
+def test_mean_std_over_seeds_and_single_seed(report):
+    rmse = _table(report, "table1").metrics["rmse"].text
+    assert rmse.loc["None", "Ours 256"] == "15.00 ± 1.41"
+    assert rmse.loc[AVERAGE, "Ours 256"] == "15.00 ± 1.41"
+    assert rmse.loc["Stripes", "PCA small"] == "19.00"
+    pgp = _table(report, "table1").metrics["pgp5"].text
+    assert pgp.loc["None", "Ours 256"] == "60.00 ± 0.00"  # percent
+    assert pgp.loc["None", "PCA small"] == "30.00"
+
+
+def test_bold_best_of_our_columns_only(report):
+    rmse = _table(report, "table1").metrics["rmse"]
+    # The paper's 5.33 is lower than our 15.00, but reference columns never take part.
+    assert rmse.bold.loc["None"][rmse.bold.loc["None"]].index.tolist() == ["Ours 256"]
+    assert not rmse.bold.filter(like=reference.PREFIX).to_numpy().any()
+    pgp = _table(report, "table1").metrics["pgp10"]
+    assert pgp.bold.loc[AVERAGE, "Ours 256"] and not pgp.bold.loc[AVERAGE, "PCA small"]
+    md = (report.files[0].parent / "table1.md").read_text()
+    assert "**15.00 ± 1.41**" in md
+
+
+def test_reference_columns_follow_ours_and_are_the_papers(report):
+    text = _table(report, "table1").metrics["rmse"].text
+    ours = [c.label for c in _table(report, "table1").spec.columns]
+    assert text.columns[:len(ours)].tolist() == ours
+    assert all(c.startswith(reference.PREFIX) for c in text.columns[len(ours):])
+    assert text.loc["None", "paper: Ours 256"] == "5.33"
+    assert text.loc[AVERAGE, "paper: DeepFit"] == "11.80"
+    # PGP has no paper numbers.
+    assert not any(c.startswith(reference.PREFIX)
+                   for c in _table(report, "table1").metrics["pgp5"].text.columns)
+
+
+def test_missing_cells_marked_and_listed(report):
+    table1 = _table(report, "table1")
+    assert table1.metrics["rmse"].text.loc["None", "Ours 512"] == MISSING
+    assert any(line.startswith("Ours 512: no complete run") for line in table1.missing)
+    assert "PCA small: seed(s) 1 missing" in table1.missing
+    assert table1.cells() == (14, 56)
+
+
+def test_failed_and_incomplete_runs_listed(report):
+    assert "meshes/cpu/full/r512-k100-s0: failed: CUDA out of memory" in report.failed
+    assert any(line.startswith("meshes/cpu/update/r256-s0: no summary") for line in report.failed)
+    readme = (report.files[0].parent / "README.md").read_text()
+    assert "CUDA out of memory" in readme
+
+
+def test_improvement_row(report):
+    text = _table(report, "table3").metrics["rmse"].text
+    assert text.loc[IMPROVEMENT, "256 +update+top-k"] == "11.76%"  # (17 - 15) / 17
+    assert text.loc[IMPROVEMENT, "256 +top-k"] == "5.88%"  # (17 - 16) / 17
+    assert text.loc[IMPROVEMENT, "256 baseline"] == "–"
+    assert text.loc[IMPROVEMENT, "256 +update"] == MISSING
+    assert text.loc[IMPROVEMENT, "paper: 256 +update"] == "3.64%"
+
+
+def test_typed_paper_improvements_match_typed_averages():
+    """Checks the typing of reference.py: the paper's improv. row from its Average row."""
+    for column in TABLE3.columns:
+        if column.baseline:
+            value = improvement(reference.TABLE3[column.label][-1],
+                                reference.TABLE3[column.baseline][-1], True)
+            assert round(value, 2) == reference.TABLE3_IMPROVEMENT[column.label]
+
+
+def test_significance(report):
+    sig = _table(report, "table3").significance.set_index("column")
+    both = sig.loc["256 +update+top-k"]
+    # Every one of the 12 shapes improves: exact two-sided p = 2 / 2**12.
+    assert both["shapes"] == 12
+    assert both["p_value"] == pytest.approx(2 / 2**12)
+    assert both["significant"] == "yes"
+    assert both["gain_deg"] == pytest.approx(2.0)
+    assert both["seed_std"] == pytest.approx(math.sqrt(2))
+    assert sig.loc["256 +update", "significant"] == "n/a"
+
+
+def test_paired_test_too_few_shapes_and_noise():
+    index = pd.Index(["a", "b", "c"])
+    n, p = paired_test(pd.Series([2.0, 3.0, 4.0], index), pd.Series([1.0, 2.0, 3.0], index))
+    assert n == 3 and math.isnan(p)
+    rng = np.random.default_rng(0)
+    base = pd.Series(rng.normal(10, 1, 40))
+    n, p = paired_test(base, base + rng.normal(0, 1, 40))
+    assert n == 40 and p > 0.05
+
+
+def test_from_csv_rebuilds_the_same_tables(report, tmp_path):
+    out = report.files[0].parent
+    again = build_report(tmp_path / "unused", tmp_path / "again", from_csv=out / "results.csv")
+    for name in ("table1.csv", "table2.csv", "table3.csv", "table3_significance.csv"):
+        assert (out / name).read_text() == (tmp_path / "again" / name).read_text()
+    assert again.failed == []
+
+
+def test_cli(runs, tmp_path, capsys):
+    assert main(["--runs", str(runs), "--out", str(tmp_path / "cli")]) == 0
+    printed = capsys.readouterr().out
+    assert "table3: 21/56 RMSE cells filled" in printed
+    assert {p.name for p in (tmp_path / "cli").iterdir()} >= {
+        "table1.tex", "table1.md", "table1.csv", "table3.tex", "results.csv", "README.md"}
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--runs", str(tmp_path / "nope")])
+    assert "does not exist" in str(exit_info.value.code)
