@@ -10,8 +10,8 @@ defaults:
   - update: none
   - fit: jet
   - loss: deepfit
-  - budget: cpu
   - _self_
+  - budget: cpu       # after _self_: a budget changes the training values set below
 
 name: baseline            # experiment name; set by each experiment file
 points_per_patch: 256     # r: neighbours per patch (the paper uses 256 and 512)

@@ -13,7 +13,7 @@ def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
     def broken_replace(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(os, "replace", broken_replace)
+    monkeypatch.setattr(os, "replace", broken_replace)  # used by ablate.atomic
     with pytest.raises(OSError):
         runs.atomic_write_json(target, {"status": "half"})
     assert runs.read_json(target) == {"status": "complete"}

@@ -17,9 +17,13 @@ from tqdm import tqdm
 from ablate import runs
 from ablate.config import ConfigError, validate
 from ablate.data.benchmark import ensure_benchmark
+from ablate.data.pcpnet import write_table
 from ablate.evaluation import evaluate_shapes, summarize
 from ablate.lit import NormalEstimationModule
-from ablate.model.estimator import build_estimator
+from ablate.model.estimator import NormalEstimator, build_estimator
+from ablate.model.fit import PCAFitter
+from ablate.model.selection import TopKSelection
+from ablate.model.update import NoUpdate
 
 log = logging.getLogger(__name__)
 LAST_CHECKPOINT = "checkpoints/last.ckpt"
@@ -27,8 +31,11 @@ LAST_CHECKPOINT = "checkpoints/last.ckpt"
 
 def run_identity(cfg: DictConfig, trainable: bool) -> str:
     """The config hash; a classic estimator is deterministic, so its seed is no part of it."""
-    plain = OmegaConf.masked_copy(cfg, [k for k in cfg if trainable or k != "seed"])
-    return runs.config_hash(plain)
+    if trainable:
+        return runs.config_hash(cfg)
+    unseeded = cfg.copy()
+    unseeded.seed = 0  # through interpolation this also fixes every seed derived from it
+    return runs.config_hash(unseeded)
 
 
 def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
@@ -58,7 +65,7 @@ def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
         "machine": runs.machine(),
         "budget": cfg.budget.name,
         "data": {"name": cfg.data.name},
-        "settings": settings(cfg, module.trainable),
+        "settings": settings(cfg, estimator),
     }
     runs.atomic_write_json(run_dir / runs.SUMMARY, summary)
     runs.atomic_write_text(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
@@ -109,18 +116,18 @@ def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
     return summary
 
 
-def settings(cfg: DictConfig, trainable: bool) -> dict:
-    """The few settings the reports select runs by."""
-    method = "learned" if trainable else str(cfg.fit._target_).rsplit(".", 1)[-1].removesuffix("Fitter").lower()
+def settings(cfg: DictConfig, estimator: NormalEstimator) -> dict:
+    """The few settings the reports select runs by, read off the built estimator."""
+    learned = estimator.trainable
     return {
-        "method": method,
+        "method": "learned" if learned else ("pca" if isinstance(estimator.fit, PCAFitter) else "jet"),
         "points_per_patch": int(cfg.points_per_patch),
         "k": int(cfg.k),
         "neighbors": int(cfg.neighbors),
         "jet_order": int(cfg.jet_order),
-        "update": "Update" in str(cfg.update.get("_target_", "")) and "NoUpdate" not in str(cfg.update._target_),
-        "selection": "topk" if "TopK" in str(cfg.selection.get("_target_", "")) else "none",
-        "width": float(cfg.backbone.width) if trainable else None,
+        "update": not isinstance(estimator.update, NoUpdate),
+        "selection": "topk" if isinstance(estimator.selection, TopKSelection) else "none",
+        "width": float(cfg.backbone.width) if learned else None,
     }
 
 
@@ -154,5 +161,5 @@ def write_normals(run_dir: Path, predicted: dict[str, np.ndarray], datamodule) -
     """PCPNet's result layout: NAME.normals, one line per evaluated point, with NAME.pidx beside it."""
     out = run_dir / runs.NORMALS_DIR
     for name, normals in tqdm(predicted.items(), desc="writing normals", leave=False):
-        runs.atomic_write_text(out / f"{name}.normals", "\n".join(" ".join(f"{v:.6f}" for v in n) for n in normals) + "\n")
-        runs.atomic_write_text(out / f"{name}.pidx", "\n".join(map(str, datamodule.eval_indices(name))) + "\n")
+        write_table(out / f"{name}.normals", normals, "%.6f")
+        write_table(out / f"{name}.pidx", datamodule.eval_indices(name)[:, None], "%d")

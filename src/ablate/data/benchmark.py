@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from ablate.atomic import atomic_write
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
@@ -36,7 +37,6 @@ from ablate.data.pcpnet import (
     VALIDATION_LIST,
     PCPNetFormatError,
     PointCloud,
-    atomic_write,
     check_benchmark,
     write_shape,
     write_shape_list,

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from ablate.atomic import atomic_write
 
 SPLITS: dict[str, str] = {
     "None": "testset_no_noise.txt",
@@ -162,19 +163,6 @@ def _cache_path(root: Path, name: str, cache_dir: Path | None) -> Path:
     return folder / f"{name}.{key.hexdigest()[:16]}.npz"
 
 
-def atomic_write(path: Path, write) -> None:
-    """Call ``write(file)`` on a temporary file beside ``path``, then move it into place."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def read_shape(root: str | Path, name: str, cache_dir: str | Path | None = None) -> PointCloud:
     """Read shape ``name`` of the benchmark folder ``root`` (validated, cached).
 
@@ -225,6 +213,12 @@ def _format_rows(values: np.ndarray, fmt: str) -> bytes:
     return ((row * len(values)) % tuple(values.ravel().tolist())).encode()
 
 
+def write_table(path: Path, values: np.ndarray, fmt: str) -> None:
+    """Write ``values`` (N, C) as a PCPNet text table, one row a line, atomically."""
+    data = _format_rows(values, fmt)
+    atomic_write(Path(path), lambda f: f.write(data))
+
+
 def write_shape(root: str | Path, cloud: PointCloud) -> None:
     """Write ``cloud`` as PCPNet text files into ``root``; each file atomically.
 
@@ -236,8 +230,7 @@ def write_shape(root: str | Path, cloud: PointCloud) -> None:
         files.append(("curv", cloud.curv, "%.6f"))
     files.append(("pidx", np.asarray(cloud.pidx, dtype=np.int64)[:, None], "%d"))
     for ext, values, fmt in files:
-        data = _format_rows(values, fmt)
-        atomic_write(root / f"{cloud.name}.{ext}", lambda f: f.write(data))
+        write_table(root / f"{cloud.name}.{ext}", values, fmt)
 
 
 def write_shape_list(root: str | Path, list_file: str, names: list[str]) -> None:

@@ -12,8 +12,9 @@ Batched over patches, float64 inside for conditioning. Two eigen-solvers sit beh
   and such gradients, while finite, can be as large as 1/gap.
 * otherwise (the data layer's per-patch frames, the classic baselines) a closed-form 3x3 solver:
   eigenvalues by the trigonometric formula, eigenvectors as cross products of rows of
-  ``cov - λI``. It is about 10x faster than batched LAPACK on CPU and agrees with it to ~1e-12 rad
-  on non-degenerate patches; repeated eigenvalues fall back to an arbitrary orthonormal completion.
+  ``cov - λI`` refined once by a Rayleigh quotient. It is faster than batched LAPACK eigh on CPU
+  and agrees with it to ~1e-12 rad on non-degenerate patches; eigenvalues within 1e-6 of the
+  spread count as repeated and their axes are completed arbitrarily (orthonormal, right-handed).
 """
 
 from __future__ import annotations
@@ -64,24 +65,29 @@ def weighted_covariance(points: torch.Tensor, weights: torch.Tensor | None = Non
     return (w * d).transpose(-1, -2) @ d
 
 
-def _cross_eigenvector(cov: torch.Tensor, lam: torch.Tensor) -> torch.Tensor:
-    """Unit eigenvector (B, 3) of symmetric 3x3 cov (B, 3, 3) for a simple eigenvalue lam (B,).
+def _cross_eigenvector(comps: tuple[torch.Tensor, ...], lam: torch.Tensor) -> torch.Tensor:
+    """Unit eigenvector (B, 3) of symmetric 3x3 matrices for a simple eigenvalue lam (B,).
 
-    The eigenvector is orthogonal to every row of cov - lam·I, so the largest of the three
-    pairwise row cross products is the best-conditioned estimate. One Rayleigh-quotient update of
-    lam follows: trigonometric eigenvalues lose ~half their digits next to a repeated eigenvalue
-    (acos is steep at ±1), and the quotient of the first estimate is accurate to its square.
+    comps: the six (B,) components (a, b, c, d, e, f) of [[a, b, c], [b, d, e], [c, e, f]].
+    The eigenvector is orthogonal to every row of the matrix minus lam·I, so the largest of the
+    three pairwise row cross products is the best-conditioned estimate. One Rayleigh-quotient
+    update of lam follows: trigonometric eigenvalues lose ~half their digits next to a repeated
+    eigenvalue (acos is steep at ±1), and the quotient of the first estimate is accurate to its
+    square. Written on (B,) components: reductions over size-3 dims are slow on CPU.
     """
-    eye = torch.eye(3, dtype=cov.dtype, device=cov.device)
+    a0, b, c, d0, e, f0 = comps
     for _ in range(2):
-        r0, r1, r2 = (cov - lam[:, None, None] * eye).unbind(-2)
-        c = torch.stack([torch.linalg.cross(r0, r1), torch.linalg.cross(r0, r2), torch.linalg.cross(r1, r2)], 1)
-        n2 = (c * c).sum(-1)
-        best = n2.argmax(-1)
-        v = c.gather(1, best[:, None, None].expand(-1, 1, 3)).squeeze(1)
-        v = v / n2.gather(1, best[:, None]).sqrt().clamp_min(1e-300)
-        lam = ((cov @ v.unsqueeze(-1)).squeeze(-1) * v).sum(-1)
-    return v
+        a, d, f = a0 - lam, d0 - lam, f0 - lam
+        r01 = (b * e - c * d, c * b - a * e, a * d - b * b)
+        r02 = (b * f - c * e, c * c - a * f, a * e - b * c)
+        r12 = (d * f - e * e, e * c - b * f, b * e - d * c)
+        n01, n02, n12 = (u * u + v * v + w * w for u, v, w in (r01, r02, r12))
+        take01 = (n01 >= n02) & (n01 >= n12)
+        take02 = n02 >= n12
+        norm = torch.where(take01, n01, torch.where(take02, n02, n12)).sqrt().clamp_min(1e-300)
+        vx, vy, vz = (torch.where(take01, p, torch.where(take02, q, r)) / norm for p, q, r in zip(r01, r02, r12))
+        lam = a0 * vx * vx + d0 * vy * vy + f0 * vz * vz + 2 * (b * vx * vy + c * vx * vz + e * vy * vz)
+    return torch.stack([vx, vy, vz], -1)
 
 
 def _any_unit_orthogonal(v: torch.Tensor) -> torch.Tensor:
@@ -97,17 +103,17 @@ def _closed_form_frame(cov: torch.Tensor) -> torch.Tensor:
     Not for autograd (acos/sqrt have infinite derivatives at degenerate inputs).
     """
     flat = cov.reshape(-1, 3, 3)
-    # Trigonometric eigenvalues (Smith 1961) of the trace-free, scaled matrix.
-    q = flat.diagonal(dim1=-2, dim2=-1).sum(-1) / 3
-    eye = torch.eye(3, dtype=flat.dtype, device=flat.device)
-    shifted = flat - q[:, None, None] * eye
-    p = ((shifted * shifted).sum((-2, -1)) / 6).sqrt()
-    safe_p = torch.where(p > 0, p, torch.ones_like(p))
-    r = (torch.linalg.det(shifted / safe_p[:, None, None]) / 2).clamp(-1, 1)
+    comps = tuple(flat.reshape(-1, 9)[:, [0, 1, 2, 4, 5, 8]].T.contiguous())  # a b c d e f, (B,)
+    a, b, c, d, e, f = comps
+    # Trigonometric eigenvalues (Smith 1961) of the trace-free part, scaled to unit size.
+    q = (a + d + f) / 3
+    sa, sd, sf = a - q, d - q, f - q
+    p = ((sa * sa + sd * sd + sf * sf + 2 * (b * b + c * c + e * e)) / 6).sqrt()
+    det = sa * (sd * sf - e * e) - b * (b * sf - e * c) + c * (b * e - sd * c)
+    r = (det / torch.where(p > 0, p, torch.ones_like(p)) ** 3 / 2).clamp(-1, 1)
     phi = torch.acos(r) / 3
     lam_max = q + 2 * p * torch.cos(phi)
     lam_min = q + 2 * p * torch.cos(phi + 2 * math.pi / 3)
-
     lam_mid = 3 * q - lam_max - lam_min
 
     # Repeated eigenvalues (gap below _REPEATED of the spread, well above the trigonometric
@@ -118,9 +124,10 @@ def _closed_form_frame(cov: torch.Tensor) -> torch.Tensor:
     distinct = spread > 1e-12 * q.abs()
     z_ok = distinct & (lam_mid - lam_min > _REPEATED * spread)
     x_ok = distinct & (lam_max - lam_mid > _REPEATED * spread)
-    z = _cross_eigenvector(flat, lam_min)
-    x = _cross_eigenvector(flat, lam_max)
-    x = torch.where(x_ok[:, None], x, torch.where(z_ok[:, None], _any_unit_orthogonal(z), eye[0]))
+    z = _cross_eigenvector(comps, lam_min)
+    x = _cross_eigenvector(comps, lam_max)
+    first_axis = torch.tensor([1.0, 0.0, 0.0], dtype=flat.dtype, device=flat.device)
+    x = torch.where(x_ok[:, None], x, torch.where(z_ok[:, None], _any_unit_orthogonal(z), first_axis))
     z = torch.where(z_ok[:, None], z, _any_unit_orthogonal(x))
     # Re-orthogonalise x against z (they come from separate solves) and complete right-handed.
     x = x - (x * z).sum(-1, keepdim=True) * z

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from ablate.atomic import atomic_write_text
+
 from .collect import (RESULT_COLUMNS, STATUS_COLUMNS, choose_benchmark, filter_benchmark,
                       load_runs, read_table)
 from .render import failed_lines, provenance, write_readme, write_table
@@ -73,6 +75,6 @@ def build_report(runs_dir: Path, out: Path, data: str | None = None, budget: str
     prov = provenance(results, status, source, note)
     files = [path for result in tables for path in write_table(result, prov, out)]
     results_csv = out / "results.csv"
-    results[list(RESULT_COLUMNS)].to_csv(results_csv, index=False)
+    atomic_write_text(results_csv, results[list(RESULT_COLUMNS)].to_csv(index=False))
     files += [results_csv, write_readme(tables, prov, out)]
     return Report(tables, failed_lines(status), note, files)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
-import subprocess
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
 import pandas as pd
+
+from ablate.atomic import atomic_write_text
+from ablate.runs import git_commit
 
 from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, TableResult
 
@@ -33,16 +35,6 @@ class Provenance:
     runs: pd.DataFrame  # one row per run folder: run_dir, experiment, seed, hash, commit, status
 
 
-def git_head() -> str:
-    """The commit of the ablate code building the report, or 'unknown' without git."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
-                             capture_output=True, text=True, timeout=10, check=True)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip()
-
-
 def _values(frame: pd.DataFrame, column: str) -> str:
     """The distinct values of a column, comma-separated, or 'unknown'."""
     values = sorted({str(v) for v in frame[column].dropna()})
@@ -60,7 +52,7 @@ def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: s
         f"Seeds: {_values(results, 'seed')}",
         f"Runs: {results['run_dir'].nunique()} complete of {len(status)} run folders",
         f"Run commits: {_values(results, 'git_commit')}",
-        f"Report built at commit {git_head()} on "
+        f"Report built at commit {git_commit(Path(__file__).parent) or 'unknown'} on "
         f"{datetime.now(timezone.utc).isoformat(timespec='seconds')}",
     ]
     if note:
@@ -156,12 +148,12 @@ def write_table(result: TableResult, prov: Provenance, out: Path) -> list[Path]:
     """Write <name>.md, .tex, .csv (and <name>_significance.csv); return the paths."""
     name = result.spec.name
     paths = [out / f"{name}.md", out / f"{name}.tex", out / f"{name}.csv"]
-    paths[0].write_text(table_markdown(result, prov))
-    paths[1].write_text(table_latex(result, prov))
-    table_csv(result).to_csv(paths[2], index=False)
+    atomic_write_text(paths[0], table_markdown(result, prov))
+    atomic_write_text(paths[1], table_latex(result, prov))
+    atomic_write_text(paths[2], table_csv(result).to_csv(index=False))
     if not result.significance.empty:
         paths.append(out / f"{name}_significance.csv")
-        result.significance.to_csv(paths[-1], index=False)
+        atomic_write_text(paths[-1], result.significance.to_csv(index=False))
     return paths
 
 
@@ -184,5 +176,5 @@ def write_readme(results: list[TableResult], prov: Provenance, out: Path) -> Pat
               "", "## Runs", "", prov.runs.to_markdown(index=False) if len(prov.runs) else
               "No run folders.", ""]
     path = out / "README.md"
-    path.write_text("\n".join(parts))
+    atomic_write_text(path, "\n".join(parts))
     return path

@@ -1,0 +1,104 @@
+"""Classic PCA / jet normals for every point of a 100k cloud: ours vs CGAL, side by side.
+
+Run from the repository root (needs the `cgal` package and the PCPNet armadillo):
+
+    python bench/bench_classic.py [--cloud /work/shared/data/pcpnet/armadillo100k.xyz] [--k 18]
+                                  [--repeats 5] [--threads 2]
+
+For each method (jet of order 2, PCA) it times, interleaved, ``--repeats`` runs of
+* CGAL: ``jet_estimate_normals(point_set, k, degree_fitting=2)`` / ``pca_estimate_normals``
+  on a Point_set_3 read once beforehand (CGAL's own kd-tree build and queries are inside the call;
+  copying its normals back to Python is not timed);
+* ours: cKDTree build + (k + 1)-NN query + patch gather + ``jet_normals`` / ``pca_normals``,
+  with ``--threads`` torch threads and cKDTree workers (the CGAL binding runs single-threaded).
+OMP_WAIT_POLICY defaults to PASSIVE (see below). It prints min and median wall times, the ratio ours / CGAL of the minima, and the angular
+agreement of the two sets of normals (unoriented, degrees).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+# Sleeping (not spinning) OpenMP workers: on a loaded 2-core machine spinning workers steal the
+# core from the one doing the work and make 2-thread torch 5-10x slower. Must precede torch.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+import CGAL.CGAL_Point_set_3 as cgal_ps3
+import CGAL.CGAL_Point_set_processing_3 as cgal_psp3
+from ablate.geometry.jet import jet_normals
+from ablate.geometry.pca import pca_normals
+
+
+def knn_patches(points: np.ndarray, k: int, workers: int) -> torch.Tensor:
+    """Each point and its k nearest neighbours, query first: (N, k + 1, 3) float64.
+
+    Queries are issued in the tree's leaf order, so consecutive queries visit the same nodes
+    (~20% faster than the file order on the armadillo), and the rows are put back afterwards.
+    """
+    tree = cKDTree(points)
+    order = tree.indices
+    _, idx = tree.query(points[order], k + 1, workers=workers)
+    neighbours = np.empty_like(idx)
+    neighbours[order] = idx
+    return torch.from_numpy(points)[torch.from_numpy(neighbours)]
+
+
+def ours(points: np.ndarray, method: str, k: int, workers: int) -> np.ndarray:
+    patches = knn_patches(points, k, workers)
+    return (jet_normals(patches, 2) if method == "jet" else pca_normals(patches)).numpy()
+
+
+def cgal(point_set, method: str, k: int) -> None:
+    if method == "jet":
+        cgal_psp3.jet_estimate_normals(point_set, k, degree_fitting=2)
+    else:
+        cgal_psp3.pca_estimate_normals(point_set, k)
+
+
+def unoriented_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    cross = np.linalg.norm(np.cross(a, b), axis=-1)
+    return np.degrees(np.arctan2(cross, np.abs((a * b).sum(-1))))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cloud", default="/work/shared/data/pcpnet/armadillo100k.xyz")
+    parser.add_argument("--k", type=int, default=18)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+
+    points = np.loadtxt(args.cloud, dtype=np.float64)
+    point_set = cgal_ps3.Point_set_3()
+    point_set.read(args.cloud)
+    print(f"{args.cloud}: {len(points)} points, k = {args.k}, {args.threads} threads, {args.repeats} repeats")
+    ours(points[:1000], "jet", args.k, args.threads)  # warm-up: first-call allocations, imports
+
+    for method in ("jet", "pca"):
+        t_cgal, t_ours = [], []
+        for _ in range(args.repeats):
+            start = time.perf_counter()
+            cgal(point_set, method, args.k)
+            t_cgal.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            normals = ours(points, method, args.k, args.threads)
+            t_ours.append(time.perf_counter() - start)
+        reference = np.array([(n.x(), n.y(), n.z()) for n in point_set.normals()])
+        diff = unoriented_degrees(normals, reference)
+        print(
+            f"{method}: CGAL min {min(t_cgal):.3f} s (median {np.median(t_cgal):.3f}), "
+            f"ours min {min(t_ours):.3f} s (median {np.median(t_ours):.3f}), "
+            f"ours/CGAL {min(t_ours) / min(t_cgal):.2f}; "
+            f"difference median {np.median(diff):.1e} deg, max {diff.max():.1e} deg"
+        )
+
+
+if __name__ == "__main__":
+    main()

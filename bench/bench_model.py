@@ -1,0 +1,187 @@
+"""Training and inference throughput (patches/s) of the learned estimator on this CPU.
+
+    python bench/bench_model.py [--threads 2] [--steps 5]
+
+Training step: forward + DeepFitLoss + backward + Adam step (train mode).
+Inference: eval-mode forward under no_grad. Reference (DeepFit's release on this
+machine): about 35 patches/s training and 165 patches/s inference at width 1.
+
+Because the machine may be shared, the table also times ``DeepFitReference``, a
+plain transcription of DeepFit's layers (Conv1d on (B, C, N), BatchNorm, ReLU,
+max-pool, the head on the concatenation), in alternating rounds with ours, and
+keeps each one's fastest step: the ratio is the figure to trust.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+from torch import nn
+
+from ablate.model import (
+    BackboneOutput,
+    DeepFitLoss,
+    DeepFitWeighting,
+    JetFitter,
+    NoSelection,
+    NormalEstimator,
+    NoUpdate,
+    PointNetBackbone,
+    PointwiseUpdate,
+    TopKSelection,
+)
+from ablate.model.backbone import quaternion_to_rotation
+
+
+def conv_stack(channels: list[int], last_relu: bool = True) -> nn.Sequential:
+    """DeepFit's per-point layers: Conv1d(1x1) + BatchNorm1d (+ ReLU) on (B, C, N)."""
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(zip(channels[:-1], channels[1:])):
+        layers += [nn.Conv1d(a, b, 1), nn.BatchNorm1d(b)]
+        if i < len(channels) - 2 or last_relu:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+def fc_stack(channels: list[int]) -> nn.Sequential:
+    """FC + BatchNorm + ReLU layers, then a plain Linear to the output."""
+    layers: list[nn.Module] = []
+    for a, b in zip(channels[:-2], channels[1:-1]):
+        layers += [nn.Linear(a, b), nn.BatchNorm1d(b), nn.ReLU()]
+    return nn.Sequential(*layers, nn.Linear(channels[-2], channels[-1]))
+
+
+class DeepFitReference(nn.Module):
+    """DeepFit's backbone + weight head as released (Conv1d layout, concatenated head), for timing only."""
+
+    def __init__(self):
+        super().__init__()
+        self.qstn_points, self.qstn_head = conv_stack([3, 64, 128, 1024]), fc_stack([1024, 512, 256, 4])
+        self.local = conv_stack([3, 64, 64])
+        self.fstn_points, self.fstn_head = conv_stack([64, 64, 128, 1024]), fc_stack([1024, 512, 256, 64 * 64])
+        self.encoder = conv_stack([64, 128, 1024], last_relu=False)
+        self.head = nn.Sequential(conv_stack([1088, 512, 256, 128]), nn.Conv1d(128, 1, 1))
+        self.point_dim, self.global_dim = 64, 1024
+
+    def forward(self, points: torch.Tensor) -> BackboneOutput:
+        x = points.transpose(1, 2)  # (B, 3, N)
+        q = self.qstn_head(self.qstn_points(x).amax(dim=2)) + torch.tensor([1.0, 0, 0, 0])
+        rotation = quaternion_to_rotation(q)
+        x = torch.bmm(rotation.transpose(1, 2), x)  # (points @ R)ᵀ
+        f = self.local(x)
+        transform = self.fstn_head(self.fstn_points(f).amax(dim=2)).view(-1, 64, 64) + torch.eye(64)
+        f = torch.bmm(transform.transpose(1, 2), f)
+        g = self.encoder(f).amax(dim=2)
+        concat = torch.cat([g.unsqueeze(2).expand(-1, -1, f.shape[2]), f], dim=1)
+        self.weights = 0.01 + torch.sigmoid(self.head(concat).squeeze(1))
+        return BackboneOutput(x.transpose(1, 2), rotation, f.transpose(1, 2), g, transform)
+
+
+class ReferenceWeighting(nn.Module):
+    """Hands on the weights the reference computed with its own (concatenated) head."""
+
+    def __init__(self, backbone: DeepFitReference):
+        super().__init__()
+        self.backbone = [backbone]  # a list: not registered twice as a submodule
+
+    def forward(self, point_features, global_feature):
+        return self.backbone[0].weights
+
+
+def reference_estimator(order: int) -> NormalEstimator:
+    backbone = DeepFitReference()
+    return NormalEstimator(backbone, ReferenceWeighting(backbone), NoSelection(), NoUpdate(), JetFitter(order))
+
+
+def estimator(width: float, full: bool, order: int, k: int) -> NormalEstimator:
+    """DeepFit (full=False) or the paper's method (update + top-k), both transformers on."""
+    return NormalEstimator(
+        backbone=PointNetBackbone(width=width),
+        weighting=lambda point_dim, global_dim: DeepFitWeighting(point_dim, global_dim, width=width),
+        selection=TopKSelection(k) if full else NoSelection(),
+        update=(lambda feature_dim: PointwiseUpdate(feature_dim)) if full else NoUpdate(),
+        fit=JetFitter(order),
+    )
+
+
+def patches(batch: int, r: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """A batch of noisy quadric patches and their (unoriented) normals."""
+    xy = torch.rand(batch, r, 2) * 2 - 1
+    z = 0.3 * xy[..., :1].square() - 0.2 * xy[..., 1:].square() + 0.01 * torch.randn(batch, r, 1)
+    return torch.cat([xy, z], dim=-1), torch.tensor([0.0, 0.0, 1.0]).expand(batch, 3)
+
+
+def timed(step, steps: int, warmup: int) -> float:
+    """Seconds of the fastest of ``steps`` calls after ``warmup`` untimed ones.
+
+    The fastest call is the one least disturbed by other processes on a shared machine.
+    """
+    for _ in range(warmup):
+        step()
+    times = []
+    for _ in range(steps):
+        start = time.perf_counter()
+        step()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def bench(est: NormalEstimator, args) -> tuple[float, float]:
+    """(training, inference) patches per second."""
+    loss_fn = DeepFitLoss()
+    optimizer = torch.optim.Adam(est.parameters(), lr=1e-3)
+    points, normal = patches(args.batch, args.r)
+
+    def train_step():
+        optimizer.zero_grad(set_to_none=True)
+        loss_fn(est(points), normal)["total"].backward()
+        optimizer.step()
+
+    def infer_step():
+        with torch.no_grad():
+            est(points)
+
+    est.train()
+    train = timed(train_step, args.steps, args.warmup)
+    est.eval()
+    infer = timed(infer_step, args.steps, args.warmup)
+    return args.batch / train, args.batch / infer
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--batch", type=int, default=64)
+    parser.add_argument("--r", type=int, default=256, help="points per patch")
+    parser.add_argument("--k", type=int, default=50, help="top-k of the full method")
+    parser.add_argument("--order", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=3, help="timed steps per round")
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--warmup", type=int, default=2)
+    parser.add_argument("--widths", type=float, nargs="+", default=[1.0, 0.25])
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    print(f"threads={args.threads} batch={args.batch} r={args.r} jet order={args.order} (patches/s)")
+    models = {("DeepFit reference", 1.0): reference_estimator(args.order)}
+    for width in args.widths:
+        models[("DeepFit", width)] = estimator(width, False, args.order, args.k)
+        models[(f"update+top-{args.k}", width)] = estimator(width, True, args.order, args.k)
+    best: dict[tuple[str, float], tuple[float, float]] = {}
+    for _ in range(args.rounds):  # alternate, so that a busy moment does not hit one model only
+        for key, est in models.items():
+            train, infer = bench(est, args)
+            old = best.get(key, (0.0, 0.0))
+            best[key] = (max(old[0], train), max(old[1], infer))
+    print(f"{'model':<22}{'width':>6}{'train':>10}{'infer':>10}")
+    for (name, width), (train, infer) in best.items():
+        print(f"{name:<22}{width:>6}{train:>10.1f}{infer:>10.1f}")
+    ref_train, ref_infer = best[("DeepFit reference", 1.0)]
+    train, infer = best[("DeepFit", 1.0)]
+    print(f"speed-up at width 1 over the reference: train {train / ref_train:.2f}x, infer {infer / ref_infer:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

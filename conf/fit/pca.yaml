@@ -1,0 +1,2 @@
+# Weighted PCA plane fit.
+_target_: ablate.model.fit.PCAFitter

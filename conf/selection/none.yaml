@@ -1,0 +1,2 @@
+# Fit every patch point.
+_target_: ablate.model.selection.NoSelection

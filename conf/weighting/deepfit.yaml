@@ -1,0 +1,5 @@
+# DeepFit weight head; the estimator passes the backbone dims.
+_target_: ablate.model.weighting.DeepFitWeighting
+_partial_: true
+width: ${backbone.width}
+offset: 0.01 # DeepFit: w = 0.01 + sigmoid(h)

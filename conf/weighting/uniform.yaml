@@ -1,0 +1,3 @@
+# All weights 1 (classic fits).
+_target_: ablate.model.weighting.UniformWeighting
+_partial_: true

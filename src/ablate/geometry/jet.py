@@ -1,0 +1,155 @@
+"""Weighted n-jet fitting of height functions (Cazals & Pouget; DeepFit's differentiable form).
+
+A patch already expressed in its local frame (query at the origin, z roughly along the normal)
+is fitted by the truncated Taylor expansion
+
+    z = f(x, y) = sum_{s=0..n} sum_{t=0..s} beta_{s-t,t} x^{s-t} y^t,
+
+by weighted least squares, beta = argmin ||W^{1/2} (M beta - z)||^2, with M the (N, N_n)
+Vandermonde matrix whose columns are ordered 1, x, y, x^2, xy, y^2, x^3, ...
+
+Numerics (all in float64, results cast back to the input dtype):
+
+* Preconditioning: for order > 1, x and y are divided by h = (mean|x| + mean|y|) / 2 over the
+  patch, unweighted, exactly as CGAL's Monge_via_jet_fitting and DeepFit do; the coefficients are
+  unscaled afterwards (beta_{a,b} / h^(a+b)). h is floored at 1e-12 so an all-zero patch stays
+  finite (its scaled coordinates are zero whatever h is).
+* Weight fallback (DeepFit's rule, made explicit): a patch is fitted with uniform weights when
+  fewer than ``min(FALLBACK_COUNT, N)`` of its weights, or fewer than N_n, exceed
+  ``FALLBACK_WEIGHT`` -- too few points to pin down the jet; all-zero weights are the extreme case.
+* Solve: normal equations (M^T W M + lambda I) beta = M^T W z with a Tikhonov ridge
+  lambda = 1e-12 * trace(M^T W M) / N_n + 1e-300, solved by batched LU. In the scaled coordinates
+  M^T W M is well conditioned for a sensible patch, so the ridge changes beta by ~1e-12
+  relatively, while rank-deficient systems (collinear or duplicated points, N < N_n) become
+  solvable with finite gradients (the ridge picks the minimum-norm-like solution).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from ablate.geometry.pca import map_chunks, pca_frame
+
+FALLBACK_WEIGHT = 1e-3
+FALLBACK_COUNT = 18
+_RIDGE_REL = 1e-12
+_RIDGE_ABS = 1e-300
+_H_FLOOR = 1e-12
+
+
+def num_coefficients(order: int) -> int:
+    """Number of coefficients N_n = (n+1)(n+2)/2 of an n-jet, n in 1..4."""
+    if not 1 <= order <= 4:
+        raise ValueError(f"jet order must be 1-4, got {order}")
+    return (order + 1) * (order + 2) // 2
+
+
+def _exponents(order: int) -> list[tuple[int, int]]:
+    """(a, b) exponents of x^a y^b in the coefficient order 1, x, y, x^2, xy, y^2, ..."""
+    return [(s - t, t) for s in range(order + 1) for t in range(s + 1)]
+
+
+def _powers(v: torch.Tensor, order: int) -> list[torch.Tensor]:
+    """[v^0, v^1, ..., v^order] for v: (B, N), by repeated products (no pow, grads finite at 0)."""
+    out = [torch.ones_like(v)]
+    for _ in range(order):
+        out.append(out[-1] * v)
+    return out
+
+
+@dataclass
+class JetFit:
+    """Result of :func:`fit_jet`.
+
+    coefficients: (B, N_n) in the input (unscaled) coordinates, ordered 1, x, y, x², xy, y², ...
+    normal: (B, 3) unit normal at the patch centre (x = y = 0), (-beta_x, -beta_y, 1)/||.||.
+    point_normals: (B, N, 3) unit normals of the jet at each input point's (x_j, y_j).
+    """
+
+    coefficients: torch.Tensor
+    normal: torch.Tensor
+    point_normals: torch.Tensor
+
+
+def _fit_weights(weights: torch.Tensor | None, like: torch.Tensor, n_coef: int) -> torch.Tensor:
+    """Non-negative float64 weights (B, N), uniform where the module's fallback rule applies."""
+    ones = torch.ones_like(like)
+    if weights is None:
+        return ones
+    w = weights.double().clamp_min(0)
+    valid = (w > FALLBACK_WEIGHT).sum(-1, keepdim=True)
+    needed = max(min(FALLBACK_COUNT, w.shape[-1]), n_coef)
+    return torch.where(valid >= needed, w, ones)
+
+
+def fit_jet(points: torch.Tensor, weights: torch.Tensor | None, order: int) -> JetFit:
+    """Weighted least-squares n-jet of each patch, differentiable w.r.t. points and weights.
+
+    points: (B, N, 3) in the patch's local frame, query at the origin (z = f(x, y)).
+    weights: (B, N) non-negative, or None for uniform.
+    order: jet order n in 1..4.
+    Returns a :class:`JetFit`; see the module docstring for preconditioning, fallback and ridge.
+    """
+    n_coef = num_coefficients(order)
+    exps = _exponents(order)
+    p = points.double()
+    x, y, z = p.unbind(-1)  # (B, N) each
+    if order > 1:
+        h = ((x.abs().mean(-1) + y.abs().mean(-1)) / 2).clamp_min(_H_FLOOR)  # (B,)
+    else:
+        h = torch.ones_like(x[:, 0])
+    xs, ys = x / h[:, None], y / h[:, None]
+    xp, yp = _powers(xs, order), _powers(ys, order)
+    m = torch.stack([xp[a] * yp[b] for a, b in exps], -1)  # (B, N, N_n)
+
+    w = _fit_weights(weights, x, n_coef)
+    mw = m * w.unsqueeze(-1)
+    lhs = mw.transpose(-1, -2) @ m  # (B, N_n, N_n)
+    rhs = mw.transpose(-1, -2) @ z.unsqueeze(-1)  # (B, N_n, 1)
+    trace = lhs.diagonal(dim1=-2, dim2=-1).sum(-1)
+    ridge = (_RIDGE_REL * trace / n_coef + _RIDGE_ABS)[:, None, None]
+    eye = torch.eye(n_coef, dtype=lhs.dtype, device=lhs.device)
+    beta_s = torch.linalg.solve(lhs + ridge * eye, rhs).squeeze(-1)  # scaled coords, (B, N_n)
+
+    # Gradient of the jet at each point, in scaled coords: d/dx' of x'^a y'^b = a x'^(a-1) y'^b.
+    fx = sum(beta_s[:, i : i + 1] * a * xp[a - 1] * yp[b] for i, (a, b) in enumerate(exps) if a)
+    fy = sum(beta_s[:, i : i + 1] * b * xp[a] * yp[b - 1] for i, (a, b) in enumerate(exps) if b)
+    # Back to input coords: f(x, y) = g(x/h, y/h) so grad f = grad g / h.
+    grad = torch.stack([fx, fy], -1) / h[:, None, None]  # (B, N, 2)
+    point_normals = _height_normal(grad)
+    degree = torch.tensor([a + b for a, b in exps], dtype=p.dtype, device=p.device)
+    coefficients = beta_s / h[:, None] ** degree
+    normal = _height_normal(coefficients[:, 1:3])
+    dtype = points.dtype
+    return JetFit(coefficients.to(dtype), normal.to(dtype), point_normals.to(dtype))
+
+
+def _height_normal(grad: torch.Tensor) -> torch.Tensor:
+    """Unit normal (-f_x, -f_y, 1)/||.|| of a height field from its gradient (..., 2) -> (..., 3).
+
+    The norm is >= 1, so this is finite for any finite gradient.
+    """
+    n = torch.cat([-grad, torch.ones_like(grad[..., :1])], -1)
+    return n / n.norm(dim=-1, keepdim=True)
+
+
+def jet_normals(patches: torch.Tensor, order: int, weights: torch.Tensor | None = None) -> torch.Tensor:
+    """Classic n-jet normal of each patch, CGAL's ``jet_estimate_normals`` construction.
+
+    patches: (B, N, 3) in world coordinates with the query point first (for CGAL's ``k``: the
+    query and its k nearest neighbours, N = k + 1); weights: (B, N) or None.
+    The patch is rotated into the PCA frame of all its N points (covariance about their mean),
+    with the origin at the query, fitted by :func:`fit_jet`, and the centre normal rotated back.
+    Large batches are processed in chunks (see ``pca.CHUNK``).
+    Returns (B, 3) unit normals in world coordinates, in the dtype of ``patches``, unoriented.
+    """
+
+    def one_chunk(p: torch.Tensor, w: torch.Tensor | None) -> torch.Tensor:
+        frame = pca_frame(p, w)  # (b, 3, 3) float64, columns = axes
+        local = (p.double() - p[:, :1].double()) @ frame
+        normal = fit_jet(local, w, order).normal  # float64, as local is
+        return (frame @ normal.unsqueeze(-1)).squeeze(-1)
+
+    return map_chunks(one_chunk, patches, weights).to(patches.dtype)

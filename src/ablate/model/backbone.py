@@ -1,0 +1,211 @@
+"""PCPNet/DeepFit PointNet backbone: quaternion STN, shared MLPs, optional feature STN.
+
+All per-point layers are channels-last: a Linear on (B*N, C) followed by a
+BatchNorm1d over the same (B*N, C) matrix. That is the same operation as
+DeepFit's 1x1 Conv1d + BatchNorm1d on (B, C, N), but one GEMM per layer with
+no transposes, which is faster on a CPU. A Linear followed by BatchNorm has
+no bias: in training BatchNorm subtracts the batch mean, which cancels any
+bias exactly, and a bias would cost a full copy of the output. The ReLU after
+BatchNorm runs in place (BatchNorm's backward does not need its output).
+The 1024-wide layers that end in a
+max-pool are computed pool-first (see PooledLayer), which is exact and avoids
+normalising and rectifying the largest tensors of the network.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import torch
+from torch import nn
+
+
+def scaled(channels: int, width: float) -> int:
+    """A hidden width scaled by ``width`` (never below 1)."""
+    return max(1, round(channels * width))
+
+
+class SharedMLP(nn.Module):
+    """Linear + BatchNorm + ReLU layers applied to the last axis of (..., C) tensors.
+
+    channels: [C_in, C_1, ..., C_out]. BatchNorm statistics run over every
+    leading axis (patches and points).
+    """
+
+    def __init__(self, channels: Sequence[int]):
+        super().__init__()
+        self.linears = nn.ModuleList(nn.Linear(a, b, bias=False) for a, b in zip(channels[:-1], channels[1:]))
+        self.norms = nn.ModuleList(nn.BatchNorm1d(c) for c in channels[1:])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        shape = x.shape[:-1]
+        x = x.reshape(-1, x.shape[-1])
+        for linear, norm in zip(self.linears, self.norms):
+            x = torch.relu_(norm(linear(x)))
+        return x.reshape(*shape, x.shape[-1])
+
+
+class PooledLayer(nn.Module):
+    """max over points of [ReLU](BatchNorm(Linear(x))): (B, N, C_in) -> (B, C_out), computed pool-first.
+
+    Exact algebra, no approximation; it only avoids work on the (B*N, C_out) tensor:
+    - BatchNorm is a per-channel affine map a·z + c and ReLU is monotone, so
+      max_n relu(a·z_n + c) = relu(a·max_n z_n + c) where a >= 0, and uses
+      min_n z_n where a < 0 (taken as the max of the sign-flipped layer).
+    - The batch statistics of z = W x follow from those of the narrow input:
+      mean_z = W mean_x, var_z = diag(W cov_x Wᵀ).
+    So training, running statistics and gradients are those of the plain
+    Linear -> BatchNorm1d -> ReLU -> max stack, without normalising and
+    rectifying the widest tensor of the network.
+    """
+
+    def __init__(self, in_dim: int, out_dim: int, activation: bool = True):
+        super().__init__()
+        self.linear = nn.Linear(in_dim, out_dim, bias=False)
+        self.norm = nn.BatchNorm1d(out_dim)
+        self.activation = activation
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, n, _ = x.shape
+        x = x.reshape(b * n, -1)
+        weight, norm = self.linear.weight, self.norm
+        if self.training:
+            mean_x = x.mean(dim=0)
+            centred = x - mean_x
+            cov_x = centred.T @ centred / (b * n)
+            mean = weight @ mean_x
+            var = ((weight @ cov_x) * weight).sum(dim=1)
+            with torch.no_grad():  # the running statistics nn.BatchNorm1d keeps (unbiased variance)
+                norm.running_mean.lerp_(mean, norm.momentum)
+                norm.running_var.lerp_(var * (b * n / max(b * n - 1, 1)), norm.momentum)
+                norm.num_batches_tracked += 1
+        else:
+            mean, var = norm.running_mean, norm.running_var
+        scale = norm.weight * torch.rsqrt(var + norm.eps)
+        sign = torch.where(norm.weight < 0, -1.0, 1.0).detach()  # the sign of scale
+        flipped = nn.functional.linear(x, weight * sign.unsqueeze(1)).view(b, n, -1)
+        # max with indices has the cheap backward (a scatter), amax the cheap forward.
+        peak = flipped.max(dim=1).values if flipped.requires_grad else flipped.amax(dim=1)
+        extreme = sign * peak  # max_n z where scale >= 0, min_n z elsewhere
+        pooled = (extreme - mean) * scale + norm.bias
+        return torch.relu(pooled) if self.activation else pooled
+
+
+class TransformNet(nn.Module):
+    """PointNet regressor of a transform: MLP C-64-128-1024 + max-pool, FC 512-256-out.
+
+    The output layer starts at zero, so the transform starts exactly at the
+    identity the caller adds to it. forward: (B, N, C) -> (B, out_dim).
+    """
+
+    def __init__(self, in_dim: int, out_dim: int, width: float = 1.0):
+        super().__init__()
+        s = lambda c: scaled(c, width)  # noqa: E731
+        self.points = SharedMLP([in_dim, s(64), s(128)])
+        self.pool = PooledLayer(s(128), s(1024))
+        self.head = SharedMLP([s(1024), s(512), s(256)])
+        self.out = nn.Linear(s(256), out_dim)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.out(self.head(self.pool(self.points(x))))
+
+
+def quaternion_to_rotation(q: torch.Tensor) -> torch.Tensor:
+    """Rotation matrices (B, 3, 3) from quaternions (B, 4) = (w, x, y, z), any norm."""
+    w, x, y, z = (q / q.norm(dim=-1, keepdim=True)).unbind(-1)
+    rows = [
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    ]
+    return torch.stack(rows, dim=-1).reshape(*q.shape[:-1], 3, 3)
+
+
+class QuaternionSTN(nn.Module):
+    """Quaternion spatial transformer: patch (B, N, 3) -> rotation (B, 3, 3), identity at init."""
+
+    def __init__(self, width: float = 1.0):
+        super().__init__()
+        self.net = TransformNet(3, 4, width)
+        self.register_buffer("identity", torch.tensor([1.0, 0.0, 0.0, 0.0]), persistent=False)
+
+    def forward(self, points: torch.Tensor) -> torch.Tensor:
+        return quaternion_to_rotation(self.net(points) + self.identity)
+
+
+class FeatureSTN(nn.Module):
+    """Feature transformer: point features (B, N, C) -> matrix (B, C, C), identity at init."""
+
+    def __init__(self, dim: int, width: float = 1.0):
+        super().__init__()
+        self.dim = dim
+        self.net = TransformNet(dim, dim * dim, width)
+        self.register_buffer("identity", torch.eye(dim), persistent=False)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.net(features).view(-1, self.dim, self.dim) + self.identity
+
+
+@dataclass
+class BackboneOutput:
+    """What the backbone gives the rest of the estimator.
+
+    points: (B, N, 3) the patch after the QSTN rotation (``input @ rotation``).
+    rotation: (B, 3, 3) the QSTN rotation (identity without a point transform).
+    point_features: (B, N, Cp) per-point features (after the feature transform).
+    global_feature: (B, Cg) max-pooled patch feature.
+    feature_transform: (B, Cp, Cp) the feature STN's matrix, or None.
+    """
+
+    points: torch.Tensor
+    rotation: torch.Tensor
+    point_features: torch.Tensor
+    global_feature: torch.Tensor
+    feature_transform: torch.Tensor | None
+
+
+class PointNetBackbone(nn.Module):
+    """DeepFit's PointNet encoder, every hidden width scaled by ``width``.
+
+    QSTN -> MLP 3-64-64 (point features) -> optional 64x64 feature STN ->
+    MLP 64-128-1024 (no ReLU on the last layer, as PointNet) -> max-pool.
+    forward: points (B, N, 3) -> BackboneOutput. The global feature is
+    invariant to the order of the patch points; point features follow it.
+    """
+
+    def __init__(self, width: float = 1.0, point_transform: bool = True, feature_transform: bool = True):
+        super().__init__()
+        s = lambda c: scaled(c, width)  # noqa: E731
+        self.point_dim = s(64)
+        self.global_dim = s(1024)
+        self.qstn = QuaternionSTN(width) if point_transform else None
+        self.local = SharedMLP([3, s(64), self.point_dim])
+        self.fstn = FeatureSTN(self.point_dim, width) if feature_transform else None
+        self.encoder = SharedMLP([self.point_dim, s(128)])
+        self.pool = PooledLayer(s(128), self.global_dim, activation=False)  # PointNet: no ReLU before the pool
+
+    def forward(self, points: torch.Tensor) -> BackboneOutput:
+        if self.qstn is not None:
+            rotation = self.qstn(points)
+            points = points @ rotation
+        else:
+            rotation = torch.eye(3, dtype=points.dtype, device=points.device).expand(points.shape[0], 3, 3)
+        features = self.local(points)
+        transform = None
+        if self.fstn is not None:
+            transform = self.fstn(features)
+            features = features @ transform
+        global_feature = self.pool(self.encoder(features))
+        return BackboneOutput(points, rotation, features, global_feature, transform)
+
+
+def no_backbone(width: float = 1.0) -> None:
+    """Hydra target of conf/backbone/none.yaml: classic (non-learned) estimators have no backbone.
+
+    ``width`` is accepted and ignored so that a budget narrowing ``backbone.width``
+    composes with classic experiments too.
+    """
+    return None

@@ -1,0 +1,116 @@
+"""The normal estimator: backbone -> weights -> update -> selection -> fit -> input frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import torch
+from hydra.utils import instantiate
+from torch import nn
+
+from ablate.model.update import NoUpdate
+from ablate.model.weighting import UniformWeighting
+
+
+@dataclass
+class EstimatorOutput:
+    """One forward pass over a batch of patches.
+
+    normal: (B, 3) unit centre normal in the input patch frame.
+    point_normals: (B, K, 3) unit normals of the K fitted points, input frame.
+    weights: (B, N) the weight of every patch point.
+    selected_weights: (B, K) the weights of the fitted points.
+    selected_index: (B, K) indices of the fitted points in the patch, or None (all N, in order).
+    fitted_points: (B, K, 3) the fitted points (after update and selection), QSTN frame.
+    transforms: name -> (B, d, d) matrices to regularise towards orthogonality. The QSTN
+        rotation is orthogonal by construction and is not listed (as in DeepFit);
+        the feature STN's matrix is listed as "feature".
+    """
+
+    normal: torch.Tensor
+    point_normals: torch.Tensor
+    weights: torch.Tensor
+    selected_weights: torch.Tensor
+    selected_index: torch.Tensor | None
+    fitted_points: torch.Tensor
+    transforms: dict[str, torch.Tensor]
+
+
+PARTS = ("backbone", "weighting", "selection", "update", "fit")  # the config groups of an estimator
+
+
+def _build(part: nn.Module | Callable[..., nn.Module], **dims) -> nn.Module:
+    """A module as given, or built from a factory (Hydra ``_partial_``) with the backbone's dims."""
+    return part if isinstance(part, nn.Module) else part(**dims)
+
+
+class NormalEstimator(nn.Module):
+    """Patch (B, N, 3), in the local PCA frame with the query at the origin -> EstimatorOutput.
+
+    backbone: a PointNetBackbone, or None for classic fits (then weighting must be
+    uniform and update none). weighting and update may be factories taking
+    (point_dim, global_dim) and (feature_dim) respectively.
+    """
+
+    def __init__(self, backbone: nn.Module | None, weighting, selection: nn.Module, update, fit: nn.Module):
+        super().__init__()
+        self.backbone = backbone
+        if backbone is None:
+            self.weighting = _build(weighting)
+            self.update = _build(update)
+            if not isinstance(self.weighting, UniformWeighting) or not isinstance(self.update, NoUpdate):
+                raise ValueError(
+                    "without a backbone there are no features: weighting must be uniform and update none, "
+                    f"got {type(self.weighting).__name__} and {type(self.update).__name__}"
+                )
+        else:
+            self.weighting = _build(weighting, point_dim=backbone.point_dim, global_dim=backbone.global_dim)
+            self.update = _build(update, feature_dim=backbone.point_dim)
+        self.selection = selection
+        self.fit = fit
+
+    @property
+    def trainable(self) -> bool:
+        """Whether the estimator has parameters to learn (classic estimators do not)."""
+        return any(p.requires_grad for p in self.parameters())
+
+    def forward(self, points: torch.Tensor) -> EstimatorOutput:
+        transforms: dict[str, torch.Tensor] = {}
+        if self.backbone is None:
+            rotation, features, global_feature = None, points, None  # uniform weights only use the shape
+        else:
+            out = self.backbone(points)
+            points, rotation = out.points, out.rotation
+            features, global_feature = out.point_features, out.global_feature
+            if out.feature_transform is not None:
+                transforms["feature"] = out.feature_transform
+        weights = self.weighting(features, global_feature)
+        points = self.update(points, features)
+        index = self.selection(weights)
+        if index is None:
+            selected_points, selected_weights = points, weights
+        else:
+            selected_points = points.gather(1, index.unsqueeze(-1).expand(-1, -1, 3))
+            selected_weights = weights.gather(1, index)
+        normal, point_normals = self.fit(selected_points, selected_weights)
+        if rotation is not None:
+            # Points were rotated as p @ R, so a normal n in that frame is n @ Rᵀ in the input frame.
+            back = rotation.transpose(1, 2)
+            normal = (normal.unsqueeze(1) @ back).squeeze(1)
+            point_normals = point_normals @ back
+        return EstimatorOutput(
+            normal=normal,
+            point_normals=point_normals,
+            weights=weights,
+            selected_weights=selected_weights,
+            selected_index=index,
+            fitted_points=selected_points,
+            transforms=transforms,
+        )
+
+
+def build_estimator(cfg) -> NormalEstimator:
+    """The estimator a composed config describes (its backbone/weighting/selection/update/fit groups)."""
+    # Item access: ``cfg.update`` would be the mapping's update() method, not the group.
+    return NormalEstimator(**{part: instantiate(cfg[part]) for part in PARTS})

@@ -1,0 +1,51 @@
+"""Per-point weights for the weighted fit: DeepFit's learned head, or uniform weights."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ablate.model.backbone import SharedMLP, scaled
+
+
+class DeepFitWeighting(nn.Module):
+    """w_j = offset + sigmoid(h(G ⊕ f_j)), h an MLP (Cg+Cp)-512-256-128-1 with BN + ReLU.
+
+    The first layer of h on the concatenation splits exactly into
+    W_g·G + W_p·f_j: the global part (the 1024-wide half) is computed once per
+    patch and broadcast over its points instead of being repeated N times.
+    DeepFit adds ``offset`` = 0.01 so no weight reaches zero (its log is regularised).
+    forward: point_features (B, N, Cp), global_feature (B, Cg) -> weights (B, N).
+    """
+
+    def __init__(self, point_dim: int, global_dim: int, width: float = 1.0, offset: float = 0.01):
+        super().__init__()
+        s = lambda c: scaled(c, width)  # noqa: E731
+        # No biases before BatchNorm (see backbone.py).
+        self.global_in = nn.Linear(global_dim, s(512), bias=False)
+        self.point_in = nn.Linear(point_dim, s(512), bias=False)
+        self.norm_in = nn.BatchNorm1d(s(512))
+        self.hidden = SharedMLP([s(512), s(256), s(128)])
+        self.out = nn.Linear(s(128), 1)
+        self.offset = offset
+
+    def forward(self, point_features: torch.Tensor, global_feature: torch.Tensor) -> torch.Tensor:
+        b, n, _ = point_features.shape
+        x = self.point_in(point_features) + self.global_in(global_feature).unsqueeze(1)
+        x = torch.relu_(self.norm_in(x.reshape(b * n, -1)))
+        x = self.out(self.hidden(x)).reshape(b, n)
+        return self.offset + torch.sigmoid(x)
+
+
+class UniformWeighting(nn.Module):
+    """All weights 1 (classic, non-learned fits).
+
+    Accepts and ignores the dimensions the estimator passes to learned weightings.
+    forward: point_features (B, N, C) (only its shape is used), global_feature ignored -> (B, N).
+    """
+
+    def __init__(self, point_dim: int | None = None, global_dim: int | None = None):
+        super().__init__()
+
+    def forward(self, point_features: torch.Tensor, global_feature: torch.Tensor | None = None) -> torch.Tensor:
+        return point_features.new_ones(point_features.shape[:-1])
