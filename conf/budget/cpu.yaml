@@ -1,5 +1,5 @@
 # @package _global_
-# About five minutes for one experiment on the mesh benchmark on 2 CPU cores.
+# One experiment on the mesh benchmark in 2.5 (r = 256) to 5 (r = 512) minutes on 2 CPU cores.
 # What it changes against the paper budget, and nothing else:
 budget:
   name: cpu

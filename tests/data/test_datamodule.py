@@ -70,3 +70,12 @@ def test_test_loader_order(dm):
     index = torch.cat([b["index"] for b in batches])
     assert index.tolist() == dm.cloud("ellipsoid").pidx[:10].tolist()
     assert set(torch.cat([b["shape"] for b in batches]).tolist()) == {dm.test_names.index("ellipsoid")}
+
+
+def test_incomplete_last_train_batch_is_dropped(tiny_benchmark, tmp_path):
+    # 8 clouds x 5 patches = 40 = 2 x 16 + 8: BatchNorm cannot train on a short tail batch.
+    module = PatchDataModule(tiny_benchmark, points_per_patch=32, patches_per_shape=5, batch_size=16, cache_dir=tmp_path)
+    batches = list(module.train_dataloader())
+    assert [len(b["index"]) for b in batches] == [16, 16]
+    # Evaluation never drops a point.
+    assert sum(len(b["index"]) for b in module.test_dataloader()) == sum(len(module.eval_indices(n)) for n in module.test_names)

@@ -66,7 +66,10 @@ def test_missing_cells_marked_and_listed(report):
     table1 = _table(report, "table1")
     assert table1.metrics["rmse"].text.loc["None", "Ours 512"] == MISSING
     assert any(line.startswith("Ours 512: no complete run") for line in table1.missing)
-    assert "PCA small: seed(s) 1 missing" in table1.missing
+    table2 = _table(report, "table2")
+    assert "r=256 k=50: seed(s) 1 missing" in table2.missing
+    # A classic estimator is deterministic: its one run serves every seed.
+    assert not any(line.startswith("PCA small") for line in table1.missing)
     assert table1.cells() == (14, 56)
 
 

@@ -85,8 +85,9 @@ class BatchPlan(Sampler):
     epoch cannot advance on each ``iter()``: a multi-worker DataLoader calls it twice per pass.)
     """
 
-    def __init__(self, draw, batch_size: int, per_shape_batches: bool):
+    def __init__(self, draw, batch_size: int, per_shape_batches: bool, drop_last: bool = False):
         self.draw, self.batch_size, self.per_shape = draw, batch_size, per_shape_batches
+        self.drop_last = drop_last
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -95,7 +96,8 @@ class BatchPlan(Sampler):
     def batches(self, epoch: int) -> list[np.ndarray]:
         pairs = self.draw(epoch)
         groups = np.split(pairs, np.flatnonzero(np.diff(pairs[:, 0])) + 1) if self.per_shape else [pairs]
-        return [g[i : i + self.batch_size] for g in groups for i in range(0, len(g), self.batch_size) if len(g)]
+        batches = [g[i : i + self.batch_size] for g in groups for i in range(0, len(g), self.batch_size) if len(g)]
+        return [b for b in batches if len(b) == self.batch_size] if self.drop_last else batches
 
     def __iter__(self) -> Iterator[np.ndarray]:
         return iter(self.batches(self.epoch))
@@ -208,9 +210,10 @@ class PatchDataModule(lightning.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         """A fresh shuffled draw of patches_per_shape points per training cloud every epoch
-        (``loader.sampler.set_epoch(epoch)``, which Lightning calls)."""
+        (``loader.sampler.set_epoch(epoch)``, which Lightning calls). An incomplete last batch
+        is dropped: the transformers' BatchNorm cannot train on a batch of one patch."""
         self.setup()
-        return self._loader(self.train_names, BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False))
+        return self._loader(self.train_names, BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False, drop_last=True))
 
     def val_dataloader(self) -> DataLoader:
         """The same seeded draw of val_patches_per_shape points per validation cloud each time."""

@@ -20,6 +20,9 @@ from scipy.spatial import cKDTree
 from ablate.geometry.pca import pca_frame
 
 
+_PARALLEL_QUERIES = 512
+
+
 @dataclass
 class Patches:
     """A batch of Q patches of r points.
@@ -51,7 +54,8 @@ class PatchExtractor:
             raise ValueError(f"patch size r={r} must be between 1 and the cloud's N={n} points")
         query_idx = np.asarray(query_idx, dtype=np.int64).reshape(-1)
         center = self.points[query_idx]
-        dist, idx = self.tree.query(center, k=r, workers=-1)
+        # Threads pay off only for many queries; for a few they cost more than the search.
+        dist, idx = self.tree.query(center, k=r, workers=-1 if len(center) >= _PARALLEL_QUERIES else 1)
         idx = _query_first(idx.reshape(len(query_idx), r).astype(np.int64), query_idx)
         # Distances come sorted: the last one is the patch radius.
         scale = dist.reshape(len(query_idx), r)[:, -1]

@@ -44,6 +44,7 @@ class Column:
     label: str
     select: dict
     baseline: str | None = None  # label of the column of the same r this one is tested against
+    seeded: bool = True  # classic estimators are deterministic: one run serves every seed
 
 
 @dataclass(frozen=True)
@@ -74,8 +75,8 @@ _SIZES = (("small", 18), ("med", 112), ("large", 450))
 TABLE1 = TableSpec(
     "table1", "Table 1: comparison with classic estimators",
     (Column("Ours 256", _ours(256, 50)), Column("Ours 512", _ours(512, 100)),
-     *(Column(f"PCA {size}", _classic("pca", n)) for size, n in _SIZES),
-     *(Column(f"Jet {size}", _classic("jet", n)) for size, n in _SIZES)),
+     *(Column(f"PCA {size}", _classic("pca", n), seeded=False) for size, n in _SIZES),
+     *(Column(f"Jet {size}", _classic("jet", n), seeded=False) for size, n in _SIZES)),
 )
 
 
@@ -287,7 +288,7 @@ def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], seeds: 
     lines = []
     for column in spec.columns:
         present = set(column_rows[column.label]["seed"])
-        absent = [s for s in seeds if s not in present]
+        absent = [s for s in seeds if s not in present] if column.seeded else []
         if not present:
             lines.append(f"{column.label}: no complete run ({_selector(column)})")
         elif absent:

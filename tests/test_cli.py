@@ -1,0 +1,76 @@
+"""The command line as a user meets it: errors, a sweep with a failing job, the report."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pandas as pd
+
+from ablate import runs
+from conftest import REPO
+
+
+def ablate(*args: str, module: str = "ablate") -> subprocess.CompletedProcess:
+    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=REPO, capture_output=True, text=True, env=env, timeout=600)
+
+
+def test_unknown_experiment_lists_the_known_ones():
+    result = ablate("+experiment=nope")
+    assert result.returncode != 0
+    assert "Could not find 'experiment/nope'" in result.stderr
+    assert "full" in result.stderr and "topk" in result.stderr
+
+
+def test_bad_jet_order_is_one_line_and_exit_2(tmp_path):
+    result = ablate("+experiment=jet", "jet_order=7", f"hydra.run.dir={tmp_path}")
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1] == "error: jet_order=7: the jet order must be 1, 2, 3 or 4"
+    assert "Traceback" not in result.stderr
+    assert runs.read_summary(tmp_path)["status"] == "failed"
+
+
+def test_data_folder_without_split_lists(tmp_path):
+    empty = tmp_path / "pcpnet"
+    empty.mkdir()
+    result = ablate("+experiment=pca", "data=pcpnet", f"data.root={empty}", f"hydra.run.dir={tmp_path / 'run'}")
+    assert result.returncode == 2
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: ") and str(empty) in last and "trainingset_whitenoise.txt" in last
+    assert "Traceback" not in result.stderr
+
+
+def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_path):
+    sweep = tmp_path / "runs"
+    result = ablate("-m", "+experiment=jet", "jet_order=2,7", "neighbors=18", "budget=smoke", *small_data,
+                    f"hydra.sweep.dir={sweep}")
+    assert result.returncode == 0, result.stderr
+    statuses = {p.parent.name: runs.read_summary(p.parent)["status"] for p in sweep.rglob(runs.SUMMARY)}
+    assert statuses == {"n18-o2": "complete", "n18-o7": "failed"}
+
+    report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), module="ablate.report")
+    assert report.returncode == 0, report.stderr
+    readme = (tmp_path / "reports" / "README.md").read_text()
+    assert "n18-o7" in readme and "jet order must be 1, 2, 3 or 4" in readme
+
+
+def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
+    sweep = tmp_path / "runs"
+    result = ablate("-m", "+table=ablation", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")
+    assert result.returncode == 0, result.stderr
+    assert len(list(sweep.rglob(runs.SUMMARY))) == 8
+
+    out = tmp_path / "reports"
+    report = ablate("--runs", str(sweep), "--out", str(out), module="ablate.report")
+    assert report.returncode == 0, report.stderr
+    cells = pd.read_csv(out / "table3.csv")
+    ours = cells[(cells["source"] == "ours")]
+    assert len(ours) and ours["mean"].notna().all()
+    assert "—" not in (out / "table3.md").read_text().split("## Missing")[0]
+
+    # A second sweep finds every run complete and trains nothing.
+    again = ablate("-m", "+table=ablation", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")
+    assert again.returncode == 0
+    assert again.stdout.count("is complete") + again.stderr.count("is complete") == 8

@@ -1,0 +1,101 @@
+"""End to end: one experiment from composed config to a complete run folder."""
+
+from __future__ import annotations
+
+import json
+
+import lightning as L
+import numpy as np
+import pandas as pd
+import pytest
+
+from ablate import runs
+from ablate.config import ConfigError
+from ablate.experiment import run_experiment
+from conftest import compose_config
+
+
+def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path):
+    cfg = compose_config(["+experiment=jet", "neighbors=18", f"data.root={procedural_root}", "datamodule.eval_points=null"])
+    summary = run_experiment(cfg, tmp_path)
+    assert summary["status"] == "complete" and summary["settings"]["method"] == "jet"
+    metrics = pd.read_csv(tmp_path / runs.METRICS, keep_default_na=False)
+    assert list(metrics.columns) == ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
+    assert metrics["split"].unique().tolist() == ["None", "0.00125", "0.006", "0.012", "Gradient", "Stripes"]
+    assert (metrics["n_points"] == 1000).all()  # every .pidx point of every test shape
+    splits = summary["splits"]
+    # Noise makes a small-neighbourhood jet worse, monotonically; clean shapes are easy.
+    assert splits["None"]["rmse"] < splits["0.00125"]["rmse"] < splits["0.006"]["rmse"] < splits["0.012"]["rmse"]
+    assert splits["None"]["rmse"] < 10
+    assert summary["average"]["rmse"] == pytest.approx(np.mean([v["rmse"] for v in splits.values()]))
+    # The analytic sphere is smooth: a clean 2-jet is nearly exact there.
+    sphere = metrics.set_index("shape").loc["sphere_analytic"]
+    assert sphere["rmse"] < 0.5 and sphere["pgp5"] == 1.0
+    # Predicted normals in PCPNet's result layout, one line per evaluated point.
+    normals = np.loadtxt(tmp_path / runs.NORMALS_DIR / "sphere_analytic.normals")
+    assert normals.shape == (1000, 3)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
+
+
+@pytest.mark.parametrize("experiment", ["baseline", "update", "topk", "full"])
+def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
+    cfg = compose_config([f"+experiment={experiment}", "budget=smoke", *small_data])
+    summary = run_experiment(cfg, tmp_path)
+    assert summary["status"] == "complete" and summary["budget"] == "smoke"
+    assert summary["settings"]["update"] == (experiment in ("update", "full"))
+    assert summary["settings"]["selection"] == ("topk" if experiment in ("topk", "full") else "none")
+    assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
+    assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
+    assert np.isfinite(summary["average"]["rmse"])
+    assert json.loads((tmp_path / runs.SUMMARY).read_text())["config_hash"] == summary["config_hash"]
+
+
+def test_complete_run_is_skipped_and_killed_run_resumes(small_data, tmp_path, monkeypatch):
+    overrides = ["budget=smoke", *small_data]
+    assert run_experiment(compose_config(overrides), tmp_path) is not None
+    assert run_experiment(compose_config(overrides), tmp_path) is None  # complete: skipped
+    assert run_experiment(compose_config([*overrides, "force=true"]), tmp_path) is not None
+
+    # A run killed after its checkpoint (its summary still says "running") resumes from it.
+    summary = runs.read_summary(tmp_path)
+    runs.atomic_write_json(tmp_path / runs.SUMMARY, {**summary, "status": "running"})
+    seen = {}
+    original_fit = L.Trainer.fit
+
+    def recording_fit(self, *args, **kwargs):
+        seen["ckpt_path"] = kwargs.get("ckpt_path")
+        return original_fit(self, *args, **kwargs)
+
+    monkeypatch.setattr(L.Trainer, "fit", recording_fit)
+    assert run_experiment(compose_config(overrides), tmp_path)["status"] == "complete"
+    assert seen["ckpt_path"] == str(tmp_path / "checkpoints" / "last.ckpt")
+
+
+def test_another_config_in_the_same_folder_is_run_again(small_data, tmp_path):
+    base = ["+experiment=pca", "budget=smoke", *small_data]
+    first = run_experiment(compose_config(base), tmp_path)
+    # A classic run does not depend on the seed, so another seed is the same run ...
+    assert run_experiment(compose_config([*base, "seed=1"]), tmp_path) is None
+    # ... but another neighbourhood is not.
+    second = run_experiment(compose_config([*base, "neighbors=30"]), tmp_path)
+    assert second["config_hash"] != first["config_hash"]
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("jet_order=5", "jet_order=5: the jet order must be 1, 2, 3 or 4"),
+        ("k=300", "k=300 is larger than points_per_patch=256"),
+    ],
+)
+def test_bad_settings_are_refused_before_any_work(override, message, tmp_path):
+    cfg = compose_config(["+experiment=topk", override])
+    with pytest.raises(ConfigError, match=message):
+        run_experiment(cfg, tmp_path)
+    assert not (tmp_path / runs.SUMMARY).exists()
+
+
+def test_neighbourhood_larger_than_the_cloud_is_refused(small_data, tmp_path):
+    cfg = compose_config(["+experiment=pca", "neighbors=5000", *small_data])
+    with pytest.raises(ConfigError, match=r"neighbors \+ 1 .* larger than the smallest cloud .* \(4000 points\)"):
+        run_experiment(cfg, tmp_path)
