@@ -2,15 +2,16 @@
 
 Run from the repository root (needs the `cgal` package and the PCPNet armadillo):
 
-    python bench/bench_classic.py [--cloud /work/shared/data/pcpnet/armadillo100k.xyz] [--k 18]
+    python bench/bench_classic.py [--cloud ../shared/data/pcpnet/armadillo100k.xyz] [--k 18]
                                   [--repeats 5] [--threads 2]
 
 For each method (jet of order 2, PCA) it times, interleaved, ``--repeats`` runs of
 * CGAL: ``jet_estimate_normals(point_set, k, degree_fitting=2)`` / ``pca_estimate_normals``
   on a Point_set_3 read once beforehand (CGAL's own kd-tree build and queries are inside the call;
   copying its normals back to Python is not timed);
-* ours: cKDTree build + (k + 1)-NN query + patch gather + ``jet_normals`` / ``pca_normals``,
-  with ``--threads`` torch threads and cKDTree workers (the CGAL binding runs single-threaded).
+* ours: ``ablate.classic.estimate_normals``, the path of the classic experiments (KD-tree build,
+  (k + 1)-NN patches in their PCA frame, the classic estimator, rotation back), with
+  ``--threads`` torch threads and KD-tree workers (the CGAL binding runs single-threaded).
 OMP_WAIT_POLICY defaults to PASSIVE (see below). It prints min and median wall times, the ratio ours / CGAL of the minima, and the angular
 agreement of the two sets of normals (unoriented, degrees).
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from pathlib import Path
 
 # Sleeping (not spinning) OpenMP workers: on a loaded 2-core machine spinning workers steal the
 # core from the one doing the work and make 2-thread torch 5-10x slower. Must precede torch.
@@ -27,31 +29,13 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
-
 import CGAL.CGAL_Point_set_3 as cgal_ps3
 import CGAL.CGAL_Point_set_processing_3 as cgal_psp3
-from ablate.geometry.jet import jet_normals
-from ablate.geometry.pca import pca_normals
+from ablate.classic import estimate_normals
 
 
-def knn_patches(points: np.ndarray, k: int, workers: int) -> torch.Tensor:
-    """Each point and its k nearest neighbours, query first: (N, k + 1, 3) float64.
-
-    Queries are issued in the tree's leaf order, so consecutive queries visit the same nodes
-    (~20% faster than the file order on the armadillo), and the rows are put back afterwards.
-    """
-    tree = cKDTree(points)
-    order = tree.indices
-    _, idx = tree.query(points[order], k + 1, workers=workers)
-    neighbours = np.empty_like(idx)
-    neighbours[order] = idx
-    return torch.from_numpy(points)[torch.from_numpy(neighbours)]
-
-
-def ours(points: np.ndarray, method: str, k: int, workers: int) -> np.ndarray:
-    patches = knn_patches(points, k, workers)
-    return (jet_normals(patches, 2) if method == "jet" else pca_normals(patches)).numpy()
+def ours(points: np.ndarray, method: str, k: int) -> np.ndarray:
+    return estimate_normals(points, method, neighbors=k, order=2)
 
 
 def cgal(point_set, method: str, k: int) -> None:
@@ -68,7 +52,7 @@ def unoriented_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--cloud", default="/work/shared/data/pcpnet/armadillo100k.xyz")
+    parser.add_argument("--cloud", default=str(Path(__file__).resolve().parents[2] / "shared/data/pcpnet/armadillo100k.xyz"))
     parser.add_argument("--k", type=int, default=18)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, default=2)
@@ -79,7 +63,7 @@ def main() -> None:
     point_set = cgal_ps3.Point_set_3()
     point_set.read(args.cloud)
     print(f"{args.cloud}: {len(points)} points, k = {args.k}, {args.threads} threads, {args.repeats} repeats")
-    ours(points[:1000], "jet", args.k, args.threads)  # warm-up: first-call allocations, imports
+    ours(points[:1000], "jet", args.k)  # warm-up: first-call allocations, imports
 
     for method in ("jet", "pca"):
         t_cgal, t_ours = [], []
@@ -88,7 +72,7 @@ def main() -> None:
             cgal(point_set, method, args.k)
             t_cgal.append(time.perf_counter() - start)
             start = time.perf_counter()
-            normals = ours(points, method, args.k, args.threads)
+            normals = ours(points, method, args.k)
             t_ours.append(time.perf_counter() - start)
         reference = np.array([(n.x(), n.y(), n.z()) for n in point_set.normals()])
         diff = unoriented_degrees(normals, reference)

@@ -9,7 +9,7 @@ import sys
 import pandas as pd
 
 from ablate import runs
-from conftest import REPO
+from support import REPO
 
 
 def ablate(*args: str, module: str = "ablate") -> subprocess.CompletedProcess:
@@ -65,10 +65,10 @@ def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
     out = tmp_path / "reports"
     report = ablate("--runs", str(sweep), "--out", str(out), module="ablate.report")
     assert report.returncode == 0, report.stderr
-    cells = pd.read_csv(out / "table3.csv")
-    ours = cells[(cells["source"] == "ours")]
-    assert len(ours) and ours["mean"].notna().all()
-    assert "—" not in (out / "table3.md").read_text().split("## Missing")[0]
+    cells = pd.read_csv(out / "table3.csv", keep_default_na=False, na_values=[""])
+    ours = cells[cells["source"] == "ours"]
+    # 8 columns x 7 rows (six splits and Average) x 3 metrics, every one with a value.
+    assert len(ours) == 8 * 7 * 3 and ours["mean"].notna().all()
 
     # A second sweep finds every run complete and trains nothing.
     again = ablate("-m", "+table=ablation", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")

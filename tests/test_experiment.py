@@ -12,7 +12,7 @@ import pytest
 from ablate import runs
 from ablate.config import ConfigError
 from ablate.experiment import run_experiment
-from conftest import compose_config
+from support import compose_config
 
 
 def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path):

@@ -1,4 +1,4 @@
-# PCPNet-protocol benchmark built from real meshes (split of /work/shared/data/README.md).
+# PCPNet-protocol benchmark built from real meshes (split of ../shared/data/README.md).
 # The meshes are read from mesh_dir (never committed); the clouds are built into root on first use.
 name: meshes
 kind: meshes

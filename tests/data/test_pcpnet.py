@@ -18,8 +18,9 @@ from ablate.data.pcpnet import (
     write_shape,
     write_shape_list,
 )
+from support import SHARED
 
-OFFICIAL = Path("/work/shared/data/pcpnet")
+OFFICIAL = SHARED / "data" / "pcpnet"
 
 
 def small_cloud(name="blob", n=40, curv=True) -> PointCloud:

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from ablate.geometry.jet import JetFit, fit_jet, jet_normals, num_coefficients
+from ablate.geometry.jet import JetFit, fit_jet, num_coefficients
 
 DT = torch.float64
 
@@ -137,17 +137,3 @@ def test_degenerate_finite(order, case):
     loss = fit.normal.sum() + fit.point_normals.sum() + fit.coefficients.tanh().sum()
     gp, gw = torch.autograd.grad(loss, (points, weights))
     assert torch.isfinite(gp).all() and torch.isfinite(gw).all()
-
-
-def test_jet_normals_recover_tilted_plane_in_world_frame():
-    """jet_normals (PCA frame + fit + rotate back): a plane is a 2-jet in any frame, so exact."""
-    g = torch.Generator().manual_seed(5)
-    normal = torch.nn.functional.normalize(torch.randn(4, 3, generator=g, dtype=DT), dim=-1)
-    # Orthonormal in-plane basis for each normal.
-    u = torch.nn.functional.normalize(torch.linalg.cross(normal, torch.randn(4, 3, generator=g, dtype=DT)), dim=-1)
-    v = torch.linalg.cross(normal, u)
-    st = torch.randn(4, 25, 2, generator=g, dtype=DT) * torch.tensor([1.0, 0.4], dtype=DT)
-    world = st[..., :1] * u[:, None] + st[..., 1:] * v[:, None] + torch.randn(4, 1, 3, generator=g, dtype=DT)
-    got = jet_normals(world, 2)
-    assert (_angle(got, normal).minimum(_angle(got, -normal)) < 1e-9).all()
-    assert got.shape == (4, 3) and got.dtype == DT

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import torch
 
-from ablate.geometry.pca import map_chunks, pca_frame
 
 FALLBACK_WEIGHT = 1e-3
 FALLBACK_COUNT = 18
@@ -133,23 +132,3 @@ def _height_normal(grad: torch.Tensor) -> torch.Tensor:
     """
     n = torch.cat([-grad, torch.ones_like(grad[..., :1])], -1)
     return n / n.norm(dim=-1, keepdim=True)
-
-
-def jet_normals(patches: torch.Tensor, order: int, weights: torch.Tensor | None = None) -> torch.Tensor:
-    """Classic n-jet normal of each patch, CGAL's ``jet_estimate_normals`` construction.
-
-    patches: (B, N, 3) in world coordinates with the query point first (for CGAL's ``k``: the
-    query and its k nearest neighbours, N = k + 1); weights: (B, N) or None.
-    The patch is rotated into the PCA frame of all its N points (covariance about their mean),
-    with the origin at the query, fitted by :func:`fit_jet`, and the centre normal rotated back.
-    Large batches are processed in chunks (see ``pca.CHUNK``).
-    Returns (B, 3) unit normals in world coordinates, in the dtype of ``patches``, unoriented.
-    """
-
-    def one_chunk(p: torch.Tensor, w: torch.Tensor | None) -> torch.Tensor:
-        frame = pca_frame(p, w)  # (b, 3, 3) float64, columns = axes
-        local = (p.double() - p[:, :1].double()) @ frame
-        normal = fit_jet(local, w, order).normal  # float64, as local is
-        return (frame @ normal.unsqueeze(-1)).squeeze(-1)
-
-    return map_chunks(one_chunk, patches, weights).to(patches.dtype)

@@ -1,4 +1,4 @@
-"""The paper's reported RMSE numbers (degrees), typed from /work/shared/paper/NOTES.md.
+"""The paper's reported RMSE numbers (degrees), typed from ../shared/paper/NOTES.md.
 
 These are the only place the paper's numbers live. They are shown as separate, labelled
 reference columns after our columns and never take part in bolding or in our cells. Each

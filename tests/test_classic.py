@@ -1,0 +1,68 @@
+"""Classic PCA / Jet normals of whole clouds: exact on planes, and equal to CGAL's.
+
+CGAL's ``k`` counts neighbours besides the query: its fit uses the query and its k nearest
+neighbours, so ``neighbors=k`` here means patches of k + 1 points (../shared/paper/NOTES.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ablate.classic import estimate_normals
+from support import SHARED
+
+CLOUD = SHARED / "data" / "pcpnet" / "armadillo100k.xyz"
+
+
+def unoriented_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """atan2 form: arccos loses every digit below ~1e-6 degrees."""
+    cross = np.linalg.norm(np.cross(a, b), axis=-1)
+    return np.degrees(np.arctan2(cross, np.abs((a * b).sum(-1))))
+
+
+@pytest.mark.parametrize("method", ["pca", "jet"])
+def test_tilted_plane_is_exact_in_the_world_frame(method):
+    rng = np.random.default_rng(5)
+    normal = rng.normal(size=3)
+    normal /= np.linalg.norm(normal)
+    u = np.cross(normal, rng.normal(size=3))
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    st = rng.uniform(-1, 1, size=(500, 2)) * [1.0, 0.4]
+    cloud = st[:, :1] * u + st[:, 1:] * v + rng.normal(size=3)
+    got = estimate_normals(cloud, method, neighbors=18)
+    assert got.shape == (500, 3)
+    assert unoriented_degrees(got, np.broadcast_to(normal, got.shape)).max() < 1e-3  # float32 patches
+
+
+@pytest.fixture(scope="module")
+def cgal_cloud():
+    ps3 = pytest.importorskip("CGAL.CGAL_Point_set_3", reason="the `cgal` package is not installed")
+    if not CLOUD.exists():
+        pytest.skip(f"official PCPNet cloud not found at {CLOUD}")
+    point_set = ps3.Point_set_3()
+    point_set.read(str(CLOUD))  # far faster than inserting Point_3s one by one from Python
+    return np.loadtxt(CLOUD), point_set
+
+
+def cgal_normals(point_set, method: str, k: int) -> np.ndarray:
+    """CGAL's normals (N, 3) of every point; the estimators add the normal map themselves."""
+    from CGAL import CGAL_Point_set_processing_3 as psp3
+
+    if method == "jet":
+        psp3.jet_estimate_normals(point_set, k, degree_fitting=2)
+    else:
+        psp3.pca_estimate_normals(point_set, k)
+    return np.array([(n.x(), n.y(), n.z()) for n in point_set.normals()])
+
+
+@pytest.mark.parametrize("method", ["jet", "pca"])
+@pytest.mark.parametrize("k", [18, 112])
+def test_matches_cgal_on_the_official_armadillo(cgal_cloud, method, k):
+    points, point_set = cgal_cloud
+    reference = cgal_normals(point_set, method, k)
+    ours = estimate_normals(points, method, neighbors=k, order=2)
+    diff = unoriented_degrees(ours, reference)
+    assert np.median(diff) < 0.01
+    assert np.percentile(diff, 99) < 0.1
