@@ -100,9 +100,12 @@ def test_gradients_reach_every_parameter(quadric_patches):
     assert nonzero == {"backbone", "weighting", "update"}
 
 
-def test_loss_falls_when_overfitting_a_batch(quadric_patches):
+@pytest.mark.parametrize(
+    ("k", "update"), [(None, False), (None, True), (24, False), (24, True)], ids=["baseline", "update", "topk", "full"]
+)
+def test_loss_falls_when_overfitting_a_batch(k, update, quadric_patches):
     torch.manual_seed(1)
-    est = learned(width=0.125, k=24)
+    est = learned(width=0.125, k=k, update=update)
     loss_fn = DeepFitLoss()
     patch = quadric_patches(16, 48, noise=0.1, seed=1)
     gt = torch.tensor([0.0, 0.0, 1.0]).expand(16, 3)
