@@ -99,3 +99,13 @@ def test_neighbourhood_larger_than_the_cloud_is_refused(small_data, tmp_path):
     cfg = compose_config(["+experiment=pca", "neighbors=5000", *small_data])
     with pytest.raises(ConfigError, match=r"neighbors \+ 1 .* larger than the smallest cloud .* \(4000 points\)"):
         run_experiment(cfg, tmp_path)
+
+
+def test_same_seed_gives_the_same_run_within_one_process(small_data, tmp_path):
+    # A multirun runs its jobs in one process: a run must not depend on what ran before it.
+    cfg = ["+experiment=full", "budget=smoke", *small_data]
+    first = run_experiment(compose_config(cfg), tmp_path / "a")
+    run_experiment(compose_config([*cfg, "seed=1"]), tmp_path / "other")
+    again = run_experiment(compose_config(cfg), tmp_path / "b")
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "a" / runs.METRICS), pd.read_csv(tmp_path / "b" / runs.METRICS))
+    assert first["average"] == again["average"]

@@ -20,7 +20,7 @@ from ablate.data.benchmark import ensure_benchmark
 from ablate.data.pcpnet import write_table
 from ablate.evaluation import evaluate_shapes, summarize
 from ablate.lit import NormalEstimationModule
-from ablate.model.estimator import NormalEstimator, build_estimator
+from ablate.model.estimator import NormalEstimator
 from ablate.model.fit import PCAFitter
 from ablate.model.selection import TopKSelection
 from ablate.model.update import NoUpdate
@@ -41,13 +41,11 @@ def run_identity(cfg: DictConfig, trainable: bool) -> str:
 def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
     """Runs `cfg` into `run_dir`; returns its summary, or None if it was already complete."""
     validate(cfg)
-    estimator = build_estimator(cfg)
-    module = NormalEstimationModule(
-        estimator,
-        loss=hydra.utils.instantiate(cfg.loss),
-        optimizer=hydra.utils.instantiate(cfg.optimizer),
-        scheduler=hydra.utils.instantiate(cfg.scheduler),
-    )
+    # Seed before the network is built, so its initial weights depend on the seed alone and not
+    # on what ran earlier in the process (a multirun runs its jobs one after another in one process).
+    L.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    module = NormalEstimationModule.from_config(cfg)
+    estimator = module.estimator
     identity = run_identity(cfg, module.trainable)
     if runs.is_complete(run_dir, identity) and not cfg.force:
         log.info("%s is complete (config %s); pass force=true to run it again", run_dir, identity)
@@ -70,7 +68,6 @@ def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
     runs.atomic_write_json(run_dir / runs.SUMMARY, summary)
     runs.atomic_write_text(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
 
-    L.seed_everything(int(cfg.seed), workers=True, verbose=False)
     root = ensure_benchmark(cfg.data)
     summary["data"] = benchmark_identity(cfg, root)
     datamodule = hydra.utils.instantiate(cfg.datamodule, root=str(root))

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import hydra
 import lightning as L
 import torch
 from torch import nn
 
 from ablate.data.patches import to_world
+from ablate.model.estimator import build_estimator
 
 
 def unoriented_angle_deg(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -40,9 +42,19 @@ class NormalEstimationModule(L.LightningModule):
         self.scheduler_factory = scheduler
         self._epoch_weights: list[torch.Tensor] = []
 
+    @classmethod
+    def from_config(cls, cfg) -> NormalEstimationModule:
+        """The module a composed config describes: its estimator groups, loss, optimizer, scheduler."""
+        return cls(
+            build_estimator(cfg),
+            loss=hydra.utils.instantiate(cfg.loss),
+            optimizer=hydra.utils.instantiate(cfg.optimizer),
+            scheduler=hydra.utils.instantiate(cfg.scheduler),
+        )
+
     @property
     def trainable(self) -> bool:
-        return any(p.requires_grad for p in self.estimator.parameters())
+        return self.estimator.trainable
 
     def forward(self, points: torch.Tensor):
         return self.estimator(points)
