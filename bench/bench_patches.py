@@ -36,17 +36,18 @@ def main() -> None:
         points = rng.normal(size=(100_000, 3))
         points /= np.linalg.norm(points, axis=1, keepdims=True)
         source = "synthetic sphere"
+    query = np.random.default_rng(1).choice(len(points), args.queries, replace=False)
     t0 = time.perf_counter()
     extractor = PatchExtractor(points)
+    extractor.neighbors(query[:1], args.r)  # builds the KD-tree for this r
     build = time.perf_counter() - t0
-    query = np.random.default_rng(1).choice(len(points), args.queries, replace=False)
     times = []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
         extractor.extract(query, args.r)
         times.append(time.perf_counter() - t0)
     print(
-        f"{source}: {len(points)} points, KD-tree {build:.3f} s; {args.queries} patches of r={args.r}: "
+        f"{source}: {len(points)} points, spatial sort and KD-tree {build:.3f} s; {args.queries} patches of r={args.r}: "
         f"best {min(times):.3f} s, median {np.median(times):.3f} s over {args.repeats} "
         f"({os.cpu_count()} CPUs, torch threads {torch.get_num_threads()})"
     )

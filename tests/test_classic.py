@@ -9,7 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ablate.classic import estimate_normals
+import torch
+
+from ablate.classic import classic_estimator, estimate_normals
+from ablate.data.patches import PatchExtractor, to_world
 from support import SHARED
 
 CLOUD = SHARED / "data" / "pcpnet" / "armadillo100k.xyz"
@@ -34,6 +37,17 @@ def test_tilted_plane_is_exact_in_the_world_frame(method):
     got = estimate_normals(cloud, method, neighbors=18)
     assert got.shape == (500, 3)
     assert unoriented_degrees(got, np.broadcast_to(normal, got.shape)).max() < 1e-3  # float32 patches
+
+
+def test_pca_shortcut_equals_the_experiment_path():
+    # estimate_normals fits PCA to the raw neighbourhood; a classic experiment runs the PCA
+    # estimator on the (float32) patches in their frame. The plane is the same.
+    cloud = np.random.default_rng(6).normal(size=(3000, 3)) * [1.0, 0.5, 0.1]
+    extractor = PatchExtractor(cloud)
+    patches = extractor.extract(np.arange(len(cloud)), 19)
+    with torch.no_grad():
+        expected = to_world(classic_estimator("pca")(patches.points).normal, patches.rotation).double().numpy()
+    assert unoriented_degrees(estimate_normals(cloud, "pca", neighbors=18), expected).max() < 1e-3
 
 
 @pytest.fixture(scope="module")

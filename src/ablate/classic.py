@@ -1,5 +1,5 @@
-"""Classic PCA / Jet normals for a whole cloud, through the same patches and estimator as a
-classic experiment (`+experiment=pca` / `+experiment=jet`), without the run machinery."""
+"""Classic PCA / Jet normals for a whole cloud, as the classic experiments (`+experiment=pca` /
+`+experiment=jet`) compute them, without the run machinery."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import numpy as np
 import torch
 
 from ablate.data.patches import PatchExtractor, to_world
+from ablate.geometry.pca import pca_normals
 from ablate.model.estimator import NormalEstimator
 from ablate.model.fit import JetFitter, PCAFitter
 from ablate.model.selection import NoSelection
@@ -15,6 +16,9 @@ from ablate.model.weighting import UniformWeighting
 
 # Patches per step: bounds the (chunk, k + 1, 3) temporaries, not a loop over single patches.
 CHUNK = 16384
+# Neighbour-list entries per k-NN query: one query for a whole cloud at small k (a query has a
+# fixed cost in thread wake-ups), bounded memory (16 MB per array) at large k.
+KNN_ENTRIES = 1 << 21
 
 
 def classic_estimator(method: str, order: int = 2) -> NormalEstimator:
@@ -29,14 +33,31 @@ def classic_estimator(method: str, order: int = 2) -> NormalEstimator:
 def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 18, order: int = 2) -> np.ndarray:
     """Unoriented normals (N, 3) of every point of a cloud (N, 3).
 
-    Each point's patch is the point and its `neighbors` nearest neighbours (CGAL's k), in the
-    patch's PCA frame with the point at the origin, as in CGAL's jet_estimate_normals /
-    pca_estimate_normals.
+    Each point's patch is the point and its `neighbors` nearest neighbours (CGAL's k), as in
+    CGAL's jet_estimate_normals / pca_estimate_normals. The jet is fitted by the classic
+    experiments' estimator in the patch's PCA frame, with the point at the origin. PCA needs no
+    frame (the plane of a patch does not depend on it), so it is fitted to the neighbourhood as
+    it lies: the normal of the experiments' PCA estimator, without computing the frame first.
     """
     extractor = PatchExtractor(points)
-    estimator = classic_estimator(method, order)
-    normals = []
-    for start in range(0, len(points), CHUNK):
-        patches = extractor.extract(np.arange(start, min(start + CHUNK, len(points))), neighbors + 1)
-        normals.append(to_world(estimator(patches.points).normal, patches.rotation))
-    return torch.cat(normals).numpy()
+    cloud = torch.from_numpy(extractor.points)
+    if method == "pca":
+        def fit(idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
+            return pca_normals(cloud[idx])  # about the patch mean, as CGAL's
+    else:
+        estimator = classic_estimator(method, order)
+
+        def fit(idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
+            patches = extractor.patches(idx, dist)
+            return to_world(estimator(patches.points).normal, patches.rotation)
+
+    normals = torch.empty_like(cloud)
+    # Spatially consecutive points: their neighbourhoods overlap, so k-NN and gathers hit cache.
+    block = max(CHUNK, KNN_ENTRIES // (neighbors + 1))
+    for start in range(0, len(points), block):
+        query = extractor.spatial_order[start : start + block]
+        idx, dist = extractor.neighbors(query, neighbors + 1)
+        for chunk in range(0, len(query), CHUNK):
+            part = slice(chunk, chunk + CHUNK)
+            normals[query[part]] = fit(idx[part], dist[part]).to(normals.dtype)
+    return normals.numpy()

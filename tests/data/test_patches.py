@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from ablate.data.patches import PatchExtractor, to_world
+from ablate.data.patches import _SMALL_K, PatchExtractor, morton_order, to_world
 
 
 @pytest.fixture
@@ -12,10 +12,15 @@ def cloud():
     return np.random.default_rng(0).normal(size=(500, 3))
 
 
-def test_frame_and_contents(cloud):
-    query = np.array([0, 7, 123, 499])
-    r = 32
-    patches = PatchExtractor(cloud).extract(query, r)
+# Both k-NN backends (pykdtree up to _SMALL_K, cKDTree above), queries out of and in spatial order.
+@pytest.mark.parametrize("r", [32, _SMALL_K + 1])
+@pytest.mark.parametrize("in_space_order", [False, True])
+def test_frame_and_contents(cloud, r, in_space_order):
+    extractor = PatchExtractor(cloud)
+    query = np.sort(extractor.spatial_order[:4]) if not in_space_order else extractor.spatial_order[:4]
+    if not in_space_order:
+        assert (np.diff(extractor.spatial_rank[query]) < 0).any()
+    patches = extractor.extract(query, r)
     assert patches.points.shape == (4, r, 3) and patches.points.dtype == torch.float32
     assert patches.rotation.shape == (4, 3, 3) and patches.neighbor_idx.dtype == torch.int64
     rot = patches.rotation.double()
@@ -60,3 +65,12 @@ def test_duplicates_and_limits(cloud):
     assert torch.isfinite(flat.points).all() and flat.scale.item() == 1.0
     with pytest.raises(ValueError, match=r"r=501.*N=500"):
         PatchExtractor(cloud).extract(np.array([0]), 501)
+
+
+def test_morton_order_is_a_local_permutation(cloud):
+    order = morton_order(cloud)
+    assert np.array_equal(np.sort(order), np.arange(len(cloud)))
+    step = np.linalg.norm(np.diff(cloud[order], axis=0), axis=1)
+    shuffled = np.linalg.norm(np.diff(cloud, axis=0), axis=1)  # the cloud is in random order
+    assert np.median(step) < 0.3 * np.median(shuffled)
+    assert np.array_equal(np.sort(morton_order(np.ones((7, 3)))), np.arange(7))  # no extent

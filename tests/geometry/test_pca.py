@@ -53,6 +53,23 @@ def test_closed_form_matches_eigh():
     assert (1 - cos).max() < 1e-12
 
 
+@pytest.mark.parametrize("gap", [0.5, 1e-2, 1e-3, 1e-5])
+def test_closed_form_accurate_near_repeated_eigenvalues(gap):
+    # Known axes, eigenvalues (1, gap, 0) and (1, 1 - gap, 0): a nearly collinear and a nearly
+    # isotropic (disc) spread, on both sides of the refinement threshold.
+    g = torch.Generator().manual_seed(5)
+    axes = torch.linalg.qr(torch.randn(2000, 3, 3, generator=g, dtype=DT)).Q
+    axes = axes * torch.linalg.det(axes)[:, None, None]  # right-handed, like the frames
+    for eigenvalues in ([1.0, gap, 0.0], [1.0, 1 - gap, 0.0]):
+        cov = axes @ torch.diag(torch.tensor(eigenvalues, dtype=DT)) @ axes.transpose(1, 2)
+        frame = pca._closed_form_frame(cov)
+        for axis in (0, 2):
+            u, v = frame[..., axis], axes[..., axis]
+            angle = torch.atan2(torch.linalg.cross(u, v).norm(dim=-1), (u * v).sum(-1).abs())
+            assert angle.max() < 1e-9
+        torch.testing.assert_close(pca._closed_form_normal(cov), frame[..., 2], atol=0, rtol=0)
+
+
 def test_normal_of_noisy_plane_and_weights():
     points, rot = _anisotropic(batch=8)
     normals = pca_normals(points)

@@ -12,15 +12,22 @@ variance; PCA about the patch mean). The neighbours include the query point itse
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+import pykdtree.kdtree as pykdtree
 import torch
 from scipy.spatial import cKDTree
 
 from ablate.geometry.pca import pca_frame
 
 
+# Below this many queries, threads cost more than they save.
 _PARALLEL_QUERIES = 512
+# Up to this k, pykdtree answers k-NN queries faster than SciPy's cKDTree (measured on the 100k
+# armadillo, 2 cores: k = 19 for every point, 0.08 s against 0.11 s); beyond it its sorted-array
+# neighbour list loses (5,000 queries of k = 512: 0.72 s against 0.20 s).
+_SMALL_K = 64
 
 
 @dataclass
@@ -40,26 +47,45 @@ class Patches:
 
 
 class PatchExtractor:
-    """Extracts patches of one cloud; the KD-tree is built once and reused."""
+    """Extracts patches of one cloud; its KD-trees are built once, on first use, and reused."""
 
     def __init__(self, points: np.ndarray):
         """points: (N, 3) the cloud."""
         self.points = np.ascontiguousarray(points, dtype=np.float64)
-        self.tree = cKDTree(self.points)
-        # Each point's position in the tree's leaf order: queries issued in that order visit the
-        # same nodes one after another (about 20% faster for a whole cloud).
-        self.leaf_rank = np.empty(len(self.points), dtype=np.int64)
-        self.leaf_rank[self.tree.indices] = np.arange(len(self.points))
+        # The point indices along a Morton curve: consecutive points are close in space, so a
+        # chunk of this order is a compact region, and queries issued in it visit the same tree
+        # nodes one after another. The trees hold the points in this order too, so that their
+        # leaves are contiguous in memory (together 2x faster k-NN for a whole cloud).
+        self.spatial_order = morton_order(self.points)
+        self.spatial_rank = np.empty(len(self.points), dtype=np.int64)
+        self.spatial_rank[self.spatial_order] = np.arange(len(self.points))
+        self._sorted_points = self.points[self.spatial_order]
 
-    def extract(self, query_idx: np.ndarray, r: int) -> Patches:
-        """Patches of the ``r`` nearest neighbours of the points ``query_idx`` (Q,)."""
+    @cached_property
+    def _small_k_tree(self) -> pykdtree.KDTree:
+        return pykdtree.KDTree(self._sorted_points)
+
+    @cached_property
+    def _tree(self) -> cKDTree:
+        return cKDTree(self._sorted_points)
+
+    def neighbors(self, query_idx: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
+        """Indices (Q, r) int64 of the ``r`` nearest neighbours of the points ``query_idx`` (Q,),
+        each query point first, and their distances (Q, r), ascending."""
         n = len(self.points)
         if not 1 <= r <= n:
             raise ValueError(f"patch size r={r} must be between 1 and the cloud's N={n} points")
         query_idx = np.asarray(query_idx, dtype=np.int64).reshape(-1)
-        center = self.points[query_idx]
         dist, idx = self._knn(query_idx, r)
-        idx = _query_first(idx, query_idx)
+        return _query_first(idx, query_idx), dist
+
+    def extract(self, query_idx: np.ndarray, r: int) -> Patches:
+        """Patches of the ``r`` nearest neighbours of the points ``query_idx`` (Q,)."""
+        return self.patches(*self.neighbors(query_idx, r))
+
+    def patches(self, idx: np.ndarray, dist: np.ndarray) -> Patches:
+        """Patches from neighbour lists as ``neighbors`` returns them: idx, dist (Q, r)."""
+        center = self.points[idx[:, 0]]
         # Distances come sorted: the last one is the patch radius.
         scale = dist[:, -1]
         scale = np.where(scale > 0, scale, 1.0)  # a patch of coincident points stays at the origin
@@ -76,17 +102,41 @@ class PatchExtractor:
         )
 
     def _knn(self, query_idx: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
-        """Distances and indices (Q, r) of the r nearest neighbours of each query point."""
-        if len(query_idx) < _PARALLEL_QUERIES:
-            # Threads and reordering pay off only for many queries; for a few they cost more.
-            dist, idx = self.tree.query(self.points[query_idx], k=r, workers=1)
-        else:
-            order = np.argsort(self.leaf_rank[query_idx], kind="stable")
-            d, i = self.tree.query(self.points[query_idx[order]], k=r, workers=-1)
-            dist, idx = np.empty_like(d), np.empty_like(i)
-            dist[order], idx[order] = d, i
+        """Distances and cloud indices (Q, r) of the r nearest neighbours of each query point."""
         q = len(query_idx)
-        return dist.reshape(q, r), idx.reshape(q, r).astype(np.int64)
+        ranks = self.spatial_rank[query_idx]
+        in_order = bool((ranks[1:] >= ranks[:-1]).all())
+        by_space = None if in_order else np.argsort(ranks, kind="stable")
+        queries = self._sorted_points[ranks if in_order else ranks[by_space]]
+        if r <= _SMALL_K:
+            dist, i = self._small_k_tree.query(queries, k=r)
+        else:
+            dist, i = self._tree.query(queries, k=r, workers=1 if q < _PARALLEL_QUERIES else -1)
+        dist, idx = dist.reshape(q, r), self.spatial_order[i.reshape(q, r).astype(np.int64, copy=False)]
+        if in_order:
+            return dist, idx
+        unsorted_dist, unsorted_idx = np.empty_like(dist), np.empty_like(idx)
+        unsorted_dist[by_space], unsorted_idx[by_space] = dist, idx
+        return unsorted_dist, unsorted_idx
+
+
+def morton_order(points: np.ndarray) -> np.ndarray:
+    """Indices (N,) that sort points (N, 3) along a Morton (Z-order) curve of their bounding cube,
+    at 2^21 cells per side."""
+    low = points.min(axis=0)
+    extent = float((points.max(axis=0) - low).max())
+    cells = ((points - low) * ((2**21 - 1) / extent if extent > 0 else 0.0)).astype(np.uint64)
+    one, two = np.uint64(1), np.uint64(2)
+    code = _spread_bits(cells[:, 0]) | _spread_bits(cells[:, 1]) << one | _spread_bits(cells[:, 2]) << two
+    return np.argsort(code)  # not stable: ties are points in one cell, in no particular order
+
+
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """The 21 low bits of each uint64 in v (N,), two zero bits inserted after each."""
+    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+                        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
+        v = (v | v << np.uint64(shift)) & np.uint64(mask)
+    return v
 
 
 def _query_first(idx: np.ndarray, query_idx: np.ndarray) -> np.ndarray:
@@ -96,6 +146,8 @@ def _query_first(idx: np.ndarray, query_idx: np.ndarray) -> np.ndarray:
     first: swap the query into place, or (if duplicates crowd it out of the row) let it replace
     the first entry, which is then also at distance 0.
     """
+    if (idx[:, 0] == query_idx).all():  # the usual case: no duplicates came first
+        return idx
     rows = np.arange(len(idx))
     hit = idx == query_idx[:, None]
     pos = np.where(hit.any(axis=1), hit.argmax(axis=1), 0)

@@ -12,7 +12,7 @@ Batched over patches, float64 inside for conditioning. Two eigen-solvers sit beh
   and such gradients, while finite, can be as large as 1/gap.
 * otherwise (the data layer's per-patch frames, the classic baselines) a closed-form 3x3 solver:
   eigenvalues by the trigonometric formula, eigenvectors as cross products of rows of
-  ``cov - λI`` refined once by a Rayleigh quotient. It is faster than batched LAPACK eigh on CPU
+  ``cov - λI``, refined once by a Rayleigh quotient where λ is close to another eigenvalue. It is faster than batched LAPACK eigh on CPU
   and agrees with it to ~1e-12 rad on non-degenerate patches; eigenvalues within 1e-6 of the
   spread count as repeated and their axes are completed arbitrarily (orthonormal, right-handed).
 """
@@ -27,8 +27,11 @@ _EPS = 1e-12
 # Jitter for the differentiable path: relative to the covariance's trace, plus an absolute floor.
 _JITTER_REL = 1e-10
 _JITTER_ABS = 1e-20
-# Closed-form solver: eigenvalues closer than this fraction of the spread count as repeated.
+# Closed-form solver: eigenvalues closer than this fraction of the spread count as repeated;
+# below _REFINE_GAP an eigenvalue is refined before its eigenvector is taken (see _eigenvector),
+# above it the unrefined eigenvector is within ~3e-11 rad.
 _REPEATED = 1e-6
+_REFINE_GAP = 0.02
 # Patches per chunk for large batches: temporaries of a few MB are recycled by the allocator,
 # whereas 100k-patch temporaries fault in fresh pages on every op (5-10x slower on CPU).
 CHUNK = 16384
@@ -65,29 +68,65 @@ def weighted_covariance(points: torch.Tensor, weights: torch.Tensor | None = Non
     return (w * d).transpose(-1, -2) @ d
 
 
-def _cross_eigenvector(comps: tuple[torch.Tensor, ...], lam: torch.Tensor) -> torch.Tensor:
-    """Unit eigenvector (B, 3) of symmetric 3x3 matrices for a simple eigenvalue lam (B,).
+def _components(cov: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """The six distinct entries (a, b, c, d, e, f) of [[a, b, c], [b, d, e], [c, e, f]] as
+    contiguous (B,) tensors, from (B, 3, 3): the solvers below work on components, because
+    reductions over size-3 dims and ops on (B, 3) are several times slower on CPU."""
+    rows = cov.reshape(-1, 9).T.contiguous()
+    return rows[0], rows[1], rows[2], rows[4], rows[5], rows[8]
 
-    comps: the six (B,) components (a, b, c, d, e, f) of [[a, b, c], [b, d, e], [c, e, f]].
+
+def _eigenvalues(comps: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Trigonometric eigenvalues (Smith 1961) (smallest, middle, largest), each (B,)."""
+    a, b, c, d, e, f = comps
+    q = (a + d + f) / 3
+    sa, sd, sf = a - q, d - q, f - q  # the trace-free part
+    p = ((sa * sa + sd * sd + sf * sf + 2 * (b * b + c * c + e * e)) / 6).sqrt()
+    det = sa * (sd * sf - e * e) - b * (b * sf - e * c) + c * (b * e - sd * c)
+    r = (det / torch.where(p > 0, p, torch.ones_like(p)) ** 3 / 2).clamp(-1, 1)
+    phi = torch.acos(r) / 3
+    lam_max = q + 2 * p * torch.cos(phi)
+    lam_min = q + 2 * p * torch.cos(phi + 2 * math.pi / 3)
+    return lam_min, 3 * q - lam_max - lam_min, lam_max
+
+
+def _cross_product_eigenvector(comps: tuple[torch.Tensor, ...], lam: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Unit eigenvector (vx, vy, vz), each (B,), for a simple eigenvalue lam (B,).
+
     The eigenvector is orthogonal to every row of the matrix minus lam·I, so the largest of the
-    three pairwise row cross products is the best-conditioned estimate. One Rayleigh-quotient
-    update of lam follows: trigonometric eigenvalues lose ~half their digits next to a repeated
-    eigenvalue (acos is steep at ±1), and the quotient of the first estimate is accurate to its
-    square. Written on (B,) components: reductions over size-3 dims are slow on CPU.
+    three pairwise row cross products is the best-conditioned estimate. It is picked by 0/1
+    factors, not torch.where (slow on CPU).
     """
     a0, b, c, d0, e, f0 = comps
-    for _ in range(2):
-        a, d, f = a0 - lam, d0 - lam, f0 - lam
-        r01 = (b * e - c * d, c * b - a * e, a * d - b * b)
-        r02 = (b * f - c * e, c * c - a * f, a * e - b * c)
-        r12 = (d * f - e * e, e * c - b * f, b * e - d * c)
-        n01, n02, n12 = (u * u + v * v + w * w for u, v, w in (r01, r02, r12))
-        take01 = (n01 >= n02) & (n01 >= n12)
-        take02 = n02 >= n12
-        norm = torch.where(take01, n01, torch.where(take02, n02, n12)).sqrt().clamp_min(1e-300)
-        vx, vy, vz = (torch.where(take01, p, torch.where(take02, q, r)) / norm for p, q, r in zip(r01, r02, r12))
-        lam = a0 * vx * vx + d0 * vy * vy + f0 * vz * vz + 2 * (b * vx * vy + c * vx * vz + e * vy * vz)
-    return torch.stack([vx, vy, vz], -1)
+    a, d, f = a0 - lam, d0 - lam, f0 - lam
+    r01 = (b * e - c * d, c * b - a * e, a * d - b * b)
+    r02 = (b * f - c * e, c * c - a * f, a * e - b * c)
+    r12 = (d * f - e * e, e * c - b * f, b * e - d * c)
+    n01, n02, n12 = (u * u + v * v + w * w for u, v, w in (r01, r02, r12))
+    take01 = (n01 >= n02) & (n01 >= n12)
+    s01, s02 = take01.to(lam.dtype), (~take01 & (n02 >= n12)).to(lam.dtype)
+    s12 = 1 - s01 - s02
+    inv_norm = (n01 * s01 + n02 * s02 + n12 * s12).clamp_min(1e-300).rsqrt()
+    return tuple((p * s01 + q * s02 + r * s12) * inv_norm for p, q, r in zip(r01, r02, r12))
+
+
+def _eigenvector(comps: tuple[torch.Tensor, ...], lam: torch.Tensor, refine: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Unit eigenvector (vx, vy, vz), each (B,), for a trigonometric eigenvalue lam (B,).
+
+    lam's error grows as its gap to the next eigenvalue closes (acos is steep at ±1), and the
+    eigenvector's error is that over the gap: measured, about 1e-14 / (gap / spread)^2 rad. The
+    rows in ``refine`` (B,) bool, those with small gaps, get one Rayleigh-quotient update of lam,
+    accurate to the square of the first estimate's error, and a second estimate.
+    """
+    v = _cross_product_eigenvector(comps, lam)
+    rows = refine.nonzero().squeeze(1)
+    if len(rows):
+        a, b, c, d, e, f = sub = tuple(x[rows] for x in comps)
+        x, y, z = (u[rows] for u in v)
+        quotient = a * x * x + d * y * y + f * z * z + 2 * (b * x * y + c * x * z + e * y * z)
+        for u, refined in zip(v, _cross_product_eigenvector(sub, quotient)):
+            u[rows] = refined
+    return v
 
 
 def _any_unit_orthogonal(v: torch.Tensor) -> torch.Tensor:
@@ -97,43 +136,50 @@ def _any_unit_orthogonal(v: torch.Tensor) -> torch.Tensor:
     return u / u.norm(dim=-1, keepdim=True)
 
 
+def _relative_gaps(lams: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, torch.Tensor]:
+    """Gaps (B,) of the smallest and of the largest eigenvalue to the middle one, as fractions of
+    the spread; 0 where the spread is lost in rounding (isotropic or all-equal points)."""
+    lam_min, lam_mid, lam_max = lams
+    spread = lam_max - lam_min
+    distinct = spread > 1e-12 * (lam_min + lam_mid + lam_max).abs() / 3
+    inverse = distinct.to(spread.dtype) / spread.clamp_min(1e-300)
+    return (lam_mid - lam_min) * inverse, (lam_max - lam_mid) * inverse
+
+
 def _closed_form_frame(cov: torch.Tensor) -> torch.Tensor:
     """Principal axes of symmetric 3x3 matrices (B, 3, 3) -> (B, 3, 3) columns, largest first.
 
-    Not for autograd (acos/sqrt have infinite derivatives at degenerate inputs).
+    Repeated eigenvalues (relative gap below _REPEATED, well above the trigonometric formula's
+    error) leave their axes free: a repeated smallest one (collinear patch) lets z be any vector
+    orthogonal to x, a repeated largest one (disc) x any orthogonal to z, and a lost spread the
+    whole frame. Not for autograd (acos/sqrt have infinite derivatives at degenerate inputs).
     """
-    flat = cov.reshape(-1, 3, 3)
-    comps = tuple(flat.reshape(-1, 9)[:, [0, 1, 2, 4, 5, 8]].T.contiguous())  # a b c d e f, (B,)
-    a, b, c, d, e, f = comps
-    # Trigonometric eigenvalues (Smith 1961) of the trace-free part, scaled to unit size.
-    q = (a + d + f) / 3
-    sa, sd, sf = a - q, d - q, f - q
-    p = ((sa * sa + sd * sd + sf * sf + 2 * (b * b + c * c + e * e)) / 6).sqrt()
-    det = sa * (sd * sf - e * e) - b * (b * sf - e * c) + c * (b * e - sd * c)
-    r = (det / torch.where(p > 0, p, torch.ones_like(p)) ** 3 / 2).clamp(-1, 1)
-    phi = torch.acos(r) / 3
-    lam_max = q + 2 * p * torch.cos(phi)
-    lam_min = q + 2 * p * torch.cos(phi + 2 * math.pi / 3)
-    lam_mid = 3 * q - lam_max - lam_min
-
-    # Repeated eigenvalues (gap below _REPEATED of the spread, well above the trigonometric
-    # formula's ~1e-8 error) leave their axes free: a repeated smallest one (collinear patch) lets
-    # z be any vector orthogonal to x, a repeated largest one (disc) x any orthogonal to z, and a
-    # spread lost in rounding (isotropic or all-equal points) leaves the whole frame free.
-    spread = lam_max - lam_min
-    distinct = spread > 1e-12 * q.abs()
-    z_ok = distinct & (lam_mid - lam_min > _REPEATED * spread)
-    x_ok = distinct & (lam_max - lam_mid > _REPEATED * spread)
-    z = _cross_eigenvector(comps, lam_min)
-    x = _cross_eigenvector(comps, lam_max)
-    first_axis = torch.tensor([1.0, 0.0, 0.0], dtype=flat.dtype, device=flat.device)
-    x = torch.where(x_ok[:, None], x, torch.where(z_ok[:, None], _any_unit_orthogonal(z), first_axis))
-    z = torch.where(z_ok[:, None], z, _any_unit_orthogonal(x))
+    comps = _components(cov)
+    lams = _eigenvalues(comps)
+    z_gap, x_gap = _relative_gaps(lams)
+    z = torch.stack(_eigenvector(comps, lams[0], z_gap < _REFINE_GAP), -1)
+    x = torch.stack(_eigenvector(comps, lams[2], x_gap < _REFINE_GAP), -1)
+    z_ok, x_ok = z_gap > _REPEATED, x_gap > _REPEATED
+    if not (z_ok.all() and x_ok.all()):  # free axes are rare: complete them only when present
+        first_axis = torch.tensor([1.0, 0.0, 0.0], dtype=x.dtype, device=x.device)
+        x = torch.where(x_ok[:, None], x, torch.where(z_ok[:, None], _any_unit_orthogonal(z), first_axis))
+        z = torch.where(z_ok[:, None], z, _any_unit_orthogonal(x))
     # Re-orthogonalise x against z (they come from separate solves) and complete right-handed.
     x = x - (x * z).sum(-1, keepdim=True) * z
     x = x / x.norm(dim=-1, keepdim=True)
     y = torch.linalg.cross(z, x)
     return torch.stack([x, y, z], -1).reshape(cov.shape)
+
+
+def _closed_form_normal(cov: torch.Tensor) -> torch.Tensor:
+    """The smallest-variance axis (B, 3) of symmetric 3x3 matrices (B, 3, 3): the z column of
+    _closed_form_frame, computed without the other axes unless z is free."""
+    comps = _components(cov)
+    lams = _eigenvalues(comps)
+    z_gap, _ = _relative_gaps(lams)
+    if not (z_gap > _REPEATED).all():  # a free normal is decided by the frame's rule
+        return _closed_form_frame(cov)[..., 2]
+    return torch.stack(_eigenvector(comps, lams[0], z_gap < _REFINE_GAP), -1)
 
 
 def _eigh_frame(cov: torch.Tensor) -> torch.Tensor:
@@ -169,6 +215,14 @@ def pca_normals(points: torch.Tensor, weights: torch.Tensor | None = None) -> to
     """Unoriented normal of each patch: the smallest-variance axis.
 
     points: (B, N, 3); weights: (B, N) or None.
-    Returns (B, 3) unit vectors in the dtype of ``points``.
+    Returns (B, 3) unit vectors in the dtype of ``points``; the same as ``pca_frame(...)[..., 2]``.
     """
-    return pca_frame(points, weights)[..., 2].to(points.dtype)
+    return map_chunks(_normal, points, weights).to(points.dtype)
+
+
+def _normal(points: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
+    """pca_normals of one chunk, choosing the solver as _frame does."""
+    cov = weighted_covariance(points, weights)
+    if torch.is_grad_enabled() and cov.requires_grad:
+        return _eigh_frame(cov)[..., 2]
+    return _closed_form_normal(cov)
