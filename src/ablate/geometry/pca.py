@@ -12,9 +12,10 @@ Batched over patches, float64 inside for conditioning. Two eigen-solvers sit beh
   and such gradients, while finite, can be as large as 1/gap.
 * otherwise (the data layer's per-patch frames, the classic baselines) a closed-form 3x3 solver:
   eigenvalues by the trigonometric formula, eigenvectors as cross products of rows of
-  ``cov - λI``, refined once by a Rayleigh quotient where λ is close to another eigenvalue. It is faster than batched LAPACK eigh on CPU
-  and agrees with it to ~1e-12 rad on non-degenerate patches; eigenvalues within 1e-6 of the
-  spread count as repeated and their axes are completed arbitrarily (orthonormal, right-handed).
+  ``cov - λI``, refined once by a Rayleigh quotient where λ is close to another eigenvalue. It
+  is several times faster than batched LAPACK eigh on CPU and within ~1e-10 rad of the exact
+  axes on non-degenerate patches; eigenvalues within 1e-6 of the spread count as repeated and
+  their axes are completed arbitrarily (orthonormal, right-handed).
 """
 
 from __future__ import annotations
