@@ -7,15 +7,13 @@ import numpy as np
 import torch
 
 from ablate.data.patches import PatchExtractor, to_world
-from ablate.geometry.pca import pca_normals
+from ablate.geometry.pca import CHUNK, pca_normals
 from ablate.model.estimator import NormalEstimator
 from ablate.model.fit import JetFitter, PCAFitter
 from ablate.model.selection import NoSelection
 from ablate.model.update import NoUpdate
 from ablate.model.weighting import UniformWeighting
 
-# Patches per step: bounds the (chunk, k + 1, 3) temporaries, not a loop over single patches.
-CHUNK = 16384
 # Neighbour-list entries per k-NN query: one query for a whole cloud at small k (a query has a
 # fixed cost in thread wake-ups), bounded memory (16 MB per array) at large k.
 KNN_ENTRIES = 1 << 21
@@ -57,7 +55,7 @@ def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 1
     for start in range(0, len(points), block):
         query = extractor.spatial_order[start : start + block]
         idx, dist = extractor.neighbors(query, neighbors + 1)
-        for chunk in range(0, len(query), CHUNK):
+        for chunk in range(0, len(query), CHUNK):  # the geometry's chunk: its temporaries are recycled
             part = slice(chunk, chunk + CHUNK)
             normals[query[part]] = fit(idx[part], dist[part]).to(normals.dtype)
     return normals.numpy()
