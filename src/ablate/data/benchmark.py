@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from ablate.atomic import atomic_write
+from ablate.atomic import atomic_write_text
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
@@ -162,8 +162,7 @@ def build_benchmark(
     partial = root / PARTIAL
     # Resume only a build of the same parameters; otherwise every cloud is rewritten.
     resume = partial.is_file() and json.loads(partial.read_text()) == params
-    data = json.dumps(params, indent=2).encode()
-    atomic_write(partial, lambda f: f.write(data))
+    atomic_write_text(partial, json.dumps(params, indent=2))
 
     clouds, lists = plan_benchmark(train, test, analytic, validation)
     pidx = np.random.default_rng(seed).choice(n_points, n_eval, replace=False).astype(np.int64)
@@ -173,8 +172,7 @@ def build_benchmark(
         write_shape(root, make_cloud(cloud, shapes[cloud.shape], n_points, seed, pidx))
     for list_file, names in lists.items():
         write_shape_list(root, list_file, names)
-    marker = json.dumps({**params, "clouds": len(clouds)}, indent=2).encode()
-    atomic_write(root / MARKER, lambda f: f.write(marker))
+    atomic_write_text(root / MARKER, json.dumps({**params, "clouds": len(clouds)}, indent=2))
     partial.unlink()
     return root
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ablate.atomic import atomic_write
+from ablate.atomic import atomic_write, atomic_write_bytes, atomic_write_text
 
 SPLITS: dict[str, str] = {
     "None": "testset_no_noise.txt",
@@ -215,8 +215,7 @@ def _format_rows(values: np.ndarray, fmt: str) -> bytes:
 
 def write_table(path: Path, values: np.ndarray, fmt: str) -> None:
     """Write ``values`` (N, C) as a PCPNet text table, one row a line, atomically."""
-    data = _format_rows(values, fmt)
-    atomic_write(Path(path), lambda f: f.write(data))
+    atomic_write_bytes(Path(path), _format_rows(values, fmt))
 
 
 def write_shape(root: str | Path, cloud: PointCloud) -> None:
@@ -235,8 +234,7 @@ def write_shape(root: str | Path, cloud: PointCloud) -> None:
 
 def write_shape_list(root: str | Path, list_file: str, names: list[str]) -> None:
     """Write a list file naming ``names`` one a line, atomically."""
-    data = "".join(f"{n}\n" for n in names).encode()
-    atomic_write(Path(root) / list_file, lambda f: f.write(data))
+    atomic_write_text(Path(root) / list_file, "".join(f"{n}\n" for n in names))
 
 
 def check_benchmark(root: str | Path) -> None:
