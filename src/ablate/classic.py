@@ -14,10 +14,6 @@ from ablate.model.selection import NoSelection
 from ablate.model.update import NoUpdate
 from ablate.model.weighting import UniformWeighting
 
-# Neighbour-list entries per k-NN query: one query for a whole cloud at small k (a query has a
-# fixed cost in thread wake-ups), bounded memory (16 MB per array) at large k.
-KNN_ENTRIES = 1 << 21
-
 
 def classic_estimator(method: str, order: int = 2) -> NormalEstimator:
     """The estimator of the classic experiments: no backbone, uniform weights, PCA or n-jet fit."""
@@ -51,11 +47,7 @@ def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 1
 
     normals = torch.empty_like(cloud)
     # Spatially consecutive points: their neighbourhoods overlap, so k-NN and gathers hit cache.
-    block = max(CHUNK, KNN_ENTRIES // (neighbors + 1))
-    for start in range(0, len(points), block):
-        query = extractor.spatial_order[start : start + block]
-        idx, dist = extractor.neighbors(query, neighbors + 1)
-        for chunk in range(0, len(query), CHUNK):  # the geometry's chunk: its temporaries are recycled
-            part = slice(chunk, chunk + CHUNK)
-            normals[query[part]] = fit(idx[part], dist[part]).to(normals.dtype)
+    for start in range(0, len(points), CHUNK):
+        query = extractor.spatial_order[start : start + CHUNK]
+        normals[query] = fit(*extractor.neighbors(query, neighbors + 1)).to(normals.dtype)
     return normals.numpy()
