@@ -24,9 +24,9 @@ from ablate.geometry.pca import pca_frame
 
 # Below this many queries, threads cost more than they save.
 _PARALLEL_QUERIES = 512
-# Up to this k, pykdtree answers k-NN queries faster than SciPy's cKDTree (measured on the 100k
-# armadillo, 2 cores: k = 19 for every point, 0.08 s against 0.11 s); beyond it its sorted-array
-# neighbour list loses (5,000 queries of k = 512: 0.72 s against 0.20 s).
+# Up to this k, pykdtree answers k-NN queries faster than SciPy's cKDTree; beyond it its
+# sorted-array neighbour list loses (bench/bench_geometry.py, 100k armadillo, 2 cores: every
+# point at k = 19, 0.08 s against 0.11-0.13 s; 5,000 points at k = 512, 0.43 s against 0.15 s).
 _SMALL_K = 64
 
 
