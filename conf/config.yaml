@@ -20,7 +20,10 @@ jet_order: 3              # n-jet order, 1-4
 neighbors: 18             # classic baselines: neighbours besides the query point (CGAL's k)
 update_neighbors: 16      # m: neighbours inside the patch for the point update
 seed: 0
-force: false              # re-run even if the run folder already holds complete results
+learned: true             # a trained network (false: a classic fit, deterministic, not seeded)
+force: false              # run again from scratch, removing this config's earlier results
+checkpoint:
+  every_n_train_steps: null  # also save checkpoints/last.ckpt every N steps (null: at epoch ends only)
 
 datamodule:
   _target_: ablate.data.datamodule.PatchDataModule
@@ -52,13 +55,16 @@ trainer:
   check_val_every_n_epoch: 1
   deterministic: false
 
-# One folder per distinct run, so a sweep that meets a finished run skips it.
-run_name: r${points_per_patch}-k${k}-o${jet_order}-s${seed}
+# One folder per identity (ablate/identity.py): a readable part, set per experiment from the
+# settings it reads, then the identity hash, so different configs never share a folder and a
+# sweep that meets a finished run skips it.
+run_name: r${points_per_patch}-o${jet_order}-s${seed}
 hydra:
   run:
-    dir: runs/${data.name}/${budget.name}/${name}/${run_name}
+    dir: runs/${data.name}/${budget.name}/${name}/${run_name}-${run_id:}
   sweep:
     dir: runs
-    subdir: ${data.name}/${budget.name}/${name}/${run_name}
+    subdir: ${data.name}/${budget.name}/${name}/${run_name}-${run_id:}
+  output_subdir: null     # the runner writes .hydra/ once the folder is known to be this run's
   job:
     chdir: false

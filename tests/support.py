@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
+from omegaconf import open_dict
 
 from ablate.config import register_resolvers
 
@@ -17,6 +18,30 @@ def compose_config(overrides: list[str]):
     register_resolvers()
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         return compose("config", overrides=overrides)
+
+
+def compose_with_hydra(overrides: list[str]):
+    """The composed config of `python -m ablate OVERRIDES` with its `hydra` node."""
+    register_resolvers()
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        return compose("config", overrides=overrides, return_hydra_config=True)
+
+
+def compose_run(overrides: list[str]):
+    """(config, group choices) of `python -m ablate OVERRIDES`, as the runner receives them."""
+    cfg = compose_with_hydra(overrides)
+    choices = dict(cfg.hydra.runtime.choices)
+    with open_dict(cfg):
+        del cfg["hydra"]
+    return cfg, choices
+
+
+def run(overrides: list[str], run_dir: Path):
+    """`python -m ablate OVERRIDES` into ``run_dir``, in this process: its summary, or None if skipped."""
+    from ablate.experiment import run_experiment
+
+    cfg, choices = compose_run(overrides)
+    return run_experiment(cfg, run_dir, choices)
 
 
 def build_procedural(*overrides: str) -> Path:

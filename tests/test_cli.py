@@ -47,7 +47,8 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
     result = ablate("-m", "+experiment=jet", "jet_order=2,7", "neighbors=18", "budget=smoke", *small_data,
                     f"hydra.sweep.dir={sweep}")
     assert result.returncode == 0, result.stderr
-    statuses = {p.parent.name: runs.read_summary(p.parent)["status"] for p in sweep.rglob(runs.SUMMARY)}
+    # Folder names: the readable part, then the identity hash.
+    statuses = {p.parent.name.rsplit("-", 1)[0]: runs.read_summary(p.parent)["status"] for p in sweep.rglob(runs.SUMMARY)}
     assert statuses == {"n18-o2": "complete", "n18-o7": "failed"}
 
     report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), module="ablate.report")

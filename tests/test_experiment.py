@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import lightning as L
 import numpy as np
@@ -11,13 +12,12 @@ import pytest
 
 from ablate import runs
 from ablate.config import ConfigError
-from ablate.experiment import run_experiment
-from support import compose_config
+from ablate.runs import RunFolderError
+from support import run
 
 
 def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path):
-    cfg = compose_config(["+experiment=jet", "neighbors=18", f"data.root={procedural_root}", "datamodule.eval_points=null"])
-    summary = run_experiment(cfg, tmp_path)
+    summary = run(["+experiment=jet", "neighbors=18", f"data.root={procedural_root}", "datamodule.eval_points=null"], tmp_path)
     assert summary["status"] == "complete" and summary["settings"]["method"] == "jet"
     metrics = pd.read_csv(tmp_path / runs.METRICS, keep_default_na=False)
     assert list(metrics.columns) == ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
@@ -39,8 +39,7 @@ def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path)
 
 @pytest.mark.parametrize("experiment", ["baseline", "update", "topk", "full"])
 def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
-    cfg = compose_config([f"+experiment={experiment}", "budget=smoke", *small_data])
-    summary = run_experiment(cfg, tmp_path)
+    summary = run([f"+experiment={experiment}", "budget=smoke", *small_data], tmp_path)
     assert summary["status"] == "complete" and summary["budget"] == "smoke"
     assert summary["settings"]["update"] == (experiment in ("update", "full"))
     assert summary["settings"]["selection"] == ("topk" if experiment in ("topk", "full") else "none")
@@ -50,15 +49,11 @@ def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
     assert json.loads((tmp_path / runs.SUMMARY).read_text())["config_hash"] == summary["config_hash"]
 
 
-def test_complete_run_is_skipped_and_killed_run_resumes(small_data, tmp_path, monkeypatch):
+def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_path, monkeypatch):
     overrides = ["budget=smoke", *small_data]
-    assert run_experiment(compose_config(overrides), tmp_path) is not None
-    assert run_experiment(compose_config(overrides), tmp_path) is None  # complete: skipped
-    assert run_experiment(compose_config([*overrides, "force=true"]), tmp_path) is not None
-
-    # A run killed after its checkpoint (its summary still says "running") resumes from it.
-    summary = runs.read_summary(tmp_path)
-    runs.atomic_write_json(tmp_path / runs.SUMMARY, {**summary, "status": "running"})
+    first = run(overrides, tmp_path)
+    first_metrics = (tmp_path / runs.METRICS).read_bytes()
+    assert run(overrides, tmp_path) is None  # complete: skipped
     seen = {}
     original_fit = L.Trainer.fit
 
@@ -67,45 +62,55 @@ def test_complete_run_is_skipped_and_killed_run_resumes(small_data, tmp_path, mo
         return original_fit(self, *args, **kwargs)
 
     monkeypatch.setattr(L.Trainer, "fit", recording_fit)
-    assert run_experiment(compose_config(overrides), tmp_path)["status"] == "complete"
-    assert seen["ckpt_path"] == str(tmp_path / "checkpoints" / "last.ckpt")
+    again = run([*overrides, "force=true"], tmp_path)
+    assert seen["ckpt_path"] is None  # not resumed from the finished checkpoint: trained again
+    assert again["config_hash"] == first["config_hash"] and again["started"] >= first["started"]
+    assert (tmp_path / runs.METRICS).read_bytes() == first_metrics  # the same seed trains the same network
+    assert len(list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))) == 1  # the old log went with it
 
 
-def test_another_config_in_the_same_folder_is_run_again(small_data, tmp_path):
+def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
     base = ["+experiment=pca", "budget=smoke", *small_data]
-    first = run_experiment(compose_config(base), tmp_path)
+    first = run(base, tmp_path)
     # A classic run does not depend on the seed, so another seed is the same run ...
-    assert run_experiment(compose_config([*base, "seed=1"]), tmp_path) is None
-    # ... but another neighbourhood is not.
-    second = run_experiment(compose_config([*base, "neighbors=30"]), tmp_path)
-    assert second["config_hash"] != first["config_hash"]
+    assert run([*base, "seed=1"], tmp_path) is None
+    # ... but another neighbourhood is not: refused, and the complete run is left as it was.
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    for extra in ([], ["force=true"]):
+        with pytest.raises(RunFolderError, match=rf"holds another configuration's run \(config {first['config_hash']}"):
+            run([*base, "neighbors=30", *extra], tmp_path)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
+    assert runs.is_complete(tmp_path, first["config_hash"])
 
 
 @pytest.mark.parametrize(
-    ("override", "message"),
+    ("overrides", "message"),
     [
-        ("jet_order=5", "jet_order=5: the jet order must be 1, 2, 3 or 4"),
-        ("k=300", "k=300 is larger than points_per_patch=256"),
+        (["+experiment=topk", "jet_order=5"], "jet_order=5: the jet order must be 1, 2, 3 or 4"),
+        (["+experiment=topk", "jet_order=a"], "jet_order='a': expected an integer (the jet order: 1, 2, 3 or 4)"),
+        (["+experiment=topk", "k=300"], "k=300 is larger than points_per_patch=256"),
+        (["+experiment=pca", "neighbors=-5"], "neighbors=-5: expected an integer >= 1"),
+        (["datamodule.batch_size=1"], "datamodule.batch_size=1: expected an integer >= 2"),
     ],
 )
-def test_bad_settings_are_refused_before_any_work(override, message, tmp_path):
-    cfg = compose_config(["+experiment=topk", override])
-    with pytest.raises(ConfigError, match=message):
-        run_experiment(cfg, tmp_path)
-    assert not (tmp_path / runs.SUMMARY).exists()
+def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        run(overrides, tmp_path)
+    summary = runs.read_summary(tmp_path)  # recorded as failed, so a sweep's report lists it
+    assert summary["status"] == "failed" and message in summary["error"]
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == [runs.ERROR, runs.SUMMARY]
 
 
 def test_neighbourhood_larger_than_the_cloud_is_refused(small_data, tmp_path):
-    cfg = compose_config(["+experiment=pca", "neighbors=5000", *small_data])
     with pytest.raises(ConfigError, match=r"neighbors \+ 1 .* larger than the smallest cloud .* \(4000 points\)"):
-        run_experiment(cfg, tmp_path)
+        run(["+experiment=pca", "neighbors=5000", *small_data], tmp_path)
 
 
 def test_same_seed_gives_the_same_run_within_one_process(small_data, tmp_path):
     # A multirun runs its jobs in one process: a run must not depend on what ran before it.
     cfg = ["+experiment=full", "budget=smoke", *small_data]
-    first = run_experiment(compose_config(cfg), tmp_path / "a")
-    run_experiment(compose_config([*cfg, "seed=1"]), tmp_path / "other")
-    again = run_experiment(compose_config(cfg), tmp_path / "b")
+    first = run(cfg, tmp_path / "a")
+    run([*cfg, "seed=1"], tmp_path / "other")
+    again = run(cfg, tmp_path / "b")
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "a" / runs.METRICS), pd.read_csv(tmp_path / "b" / runs.METRICS))
     assert first["average"] == again["average"]

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import hydra
 import lightning as L
+import pytest
 import torch
+from torch.utils.data import DataLoader
 
-from ablate.lit import NormalEstimationModule
+from ablate.lit import NormalEstimationModule, unoriented_angle_deg
 from support import compose_config
 
 
@@ -33,3 +35,18 @@ def test_checkpoint_round_trips_to_identical_predictions(small_data, tmp_path):
     fresh = NormalEstimationModule.from_config(cfg).eval()
     with torch.no_grad():
         assert not torch.equal(fresh.predict_step(batch, 0)["normal"], expected)
+
+
+def test_validation_rmse_is_over_the_whole_validation_set(small_data):
+    # Batches of unequal size and error: the mean of per-batch RMSEs would differ from the RMSE.
+    cfg = compose_config(["+experiment=pca", *small_data])
+    datamodule = hydra.utils.instantiate(cfg.datamodule, root=cfg.data.root)
+    module = NormalEstimationModule.from_config(cfg)
+    batches = list(datamodule.iter_test_patches(batch_size=7))[:16]  # 14 x 7 and 1 x 2 of a shape
+    with torch.no_grad():
+        angles = torch.cat([unoriented_angle_deg(module(b["points"]).normal, b["normal"]) for b in batches])
+    assert len({len(b["points"]) for b in batches}) > 1
+    trainer = L.Trainer(logger=False, enable_progress_bar=False, enable_model_summary=False)
+    logged = trainer.validate(module, dataloaders=DataLoader(batches, batch_size=None), verbose=False)[0]
+    assert logged["val/rmse"] == pytest.approx(angles.pow(2).mean().sqrt().item(), rel=1e-5)
+    assert logged["val/pgp10"] == pytest.approx((angles < 10).float().mean().item(), rel=1e-5)

@@ -1,9 +1,15 @@
-import os
+"""Run folders: atomic writes, completeness, one writer at a time."""
 
+import os
+import signal
+import subprocess
+import sys
+
+import pandas as pd
 import pytest
-from omegaconf import OmegaConf
 
 from ablate import runs
+from ablate.atomic import atomic_write_text
 
 
 def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
@@ -20,20 +26,78 @@ def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]  # no temp file left behind
 
 
-def test_config_hash_ignores_how_to_run_keys_only():
-    a = OmegaConf.create({"k": 50, "seed": 0, "force": False, "seeds": [0]})
-    b = OmegaConf.create({"k": 50, "seed": 0, "force": True, "seeds": [0, 1]})
-    c = OmegaConf.create({"k": 30, "seed": 0, "force": False, "seeds": [0]})
-    assert runs.config_hash(a) == runs.config_hash(b)
-    assert runs.config_hash(a) != runs.config_hash(c)
+def test_written_files_honour_the_umask(tmp_path):
+    # A fresh interpreter, so the umask ablate.atomic reads at import is the one set here.
+    code = f"import os; os.umask(0o022); from ablate.atomic import atomic_write_text; atomic_write_text(__import__('pathlib').Path({str(tmp_path / 'f')!r}), 'x')"
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert (tmp_path / "f").stat().st_mode & 0o777 == 0o644
 
 
-def test_is_complete_needs_status_and_identity(tmp_path):
+def complete_run(run_dir, identity="abc"):
+    per_shape = pd.DataFrame({"split": ["None", "None", "0.006"], "shape": ["a", "b", "a_n"],
+                              "rmse": [1.0, 2.0, 3.0], "pgp5": [1.0, 0.5, 0.2], "pgp10": [1.0, 1.0, 0.5],
+                              "n_points": [10, 10, 10]})
+    folder = runs.RunFolder(run_dir)
+    run_dir.mkdir(exist_ok=True)
+    metrics = folder.write_metrics(per_shape)
+    folder.write_summary({"status": "complete", "config_hash": identity, "metrics": metrics})
+
+
+def test_is_complete_needs_status_identity_and_the_metrics_as_written(tmp_path):
     assert not runs.is_complete(tmp_path, "abc")
     runs.atomic_write_json(tmp_path / runs.SUMMARY, {"status": "running", "config_hash": "abc"})
     assert not runs.is_complete(tmp_path, "abc")
-    runs.atomic_write_json(tmp_path / runs.SUMMARY, {"status": "complete", "config_hash": "abc"})
+    complete_run(tmp_path)
     assert runs.is_complete(tmp_path, "abc")
     assert not runs.is_complete(tmp_path, "other")
+    metrics = tmp_path / runs.METRICS
+    data = metrics.read_bytes()
+    metrics.write_bytes(data[: len(data) - 12])  # truncated: still parses, one row short
+    assert not runs.is_complete(tmp_path, "abc")
+    with pytest.raises(runs.RunFolderError, match=r"metrics.csv: not the file the run wrote"):
+        runs.read_metrics(tmp_path, runs.read_summary(tmp_path))
+    metrics.write_bytes(data)
     (tmp_path / runs.SUMMARY).write_text("{truncated")
     assert not runs.is_complete(tmp_path, "abc")
+
+
+def test_bad_metric_values_name_the_line():
+    frame = pd.DataFrame({"split": ["None", "None"], "shape": ["a", "b"], "rmse": ["1.5", "abc"],
+                          "pgp5": [1, 1], "pgp10": [1, 1], "n_points": [3, 3]})
+    with pytest.raises(runs.RunFolderError, match=r"^m.csv line 3: rmse='abc' is not a valid number$"):
+        runs.check_metrics(frame, "m.csv")
+    frame["rmse"] = ["1.5", "2"]
+    frame["n_points"] = [3, 0]
+    with pytest.raises(runs.RunFolderError, match=r"line 3: n_points='0' is not"):
+        runs.check_metrics(frame, "m.csv")
+
+
+def test_a_second_process_is_refused_and_a_dead_ones_lock_does_not_block(tmp_path):
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from ablate.runs import RunFolder\n"
+         f"with RunFolder({str(tmp_path)!r}):\n    print('locked', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(runs.RunFolderError, match=rf"^{tmp_path} is in use by pid {holder.pid} on "):
+            with runs.RunFolder(tmp_path):
+                pass
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    with runs.RunFolder(tmp_path) as folder:  # the kernel dropped the dead process's lock
+        assert f"pid {os.getpid()} " in (tmp_path / runs.OWNER).read_text()
+        assert folder.claim("abc", force=False) == "new"
+
+
+def test_claim_refuses_another_config_and_an_unreadable_summary(tmp_path):
+    complete_run(tmp_path, "abc")
+    with runs.RunFolder(tmp_path) as folder:
+        assert folder.claim("abc", force=False) == "complete"
+        for force in (False, True):
+            with pytest.raises(runs.RunFolderError, match="holds another configuration's run"):
+                folder.claim("xyz", force=force)
+        atomic_write_text(tmp_path / runs.SUMMARY, "{")
+        with pytest.raises(runs.RunFolderError, match=r"summary.json: unreadable"):
+            folder.claim("abc", force=False)
+    assert (tmp_path / runs.METRICS).exists()  # nothing was removed by the refusals

@@ -5,3 +5,4 @@ defaults:
   - override /update: pointwise
 name: full
 k: 50
+run_name: r${points_per_patch}-k${k}-o${jet_order}-s${seed}

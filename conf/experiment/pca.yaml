@@ -5,5 +5,6 @@ defaults:
   - override /weighting: uniform
   - override /fit: pca
 name: pca
+learned: false
 points_per_patch: ${plus:${neighbors},1}
 run_name: n${neighbors}

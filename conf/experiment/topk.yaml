@@ -4,3 +4,4 @@ defaults:
   - override /selection: topk
 name: topk
 k: 50
+run_name: r${points_per_patch}-k${k}-o${jet_order}-s${seed}

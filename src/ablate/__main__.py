@@ -5,15 +5,13 @@ from __future__ import annotations
 
 import logging
 import sys
-import traceback
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from ablate import runs
 from ablate.config import register_resolvers
 
 register_resolvers()
@@ -26,23 +24,22 @@ def main(cfg: DictConfig) -> None:
 
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
+    # What Hydra writes to .hydra/ itself (hydra.output_subdir is null): written by the runner
+    # only once the folder is known to be this run's, so a refused run changes nothing in it.
+    launch_files = {
+        "config.yaml": OmegaConf.to_yaml(cfg),
+        "overrides.yaml": OmegaConf.to_yaml(OmegaConf.create(list(hydra_cfg.overrides.task))),
+        "hydra.yaml": OmegaConf.to_yaml(OmegaConf.create({"hydra": hydra_cfg})),
+    }
     try:
-        run_experiment(cfg, run_dir)
-    except Exception as error:  # noqa: BLE001 - every failure is recorded in the run folder
-        record_failure(run_dir, error)
+        run_experiment(cfg, run_dir, dict(hydra_cfg.runtime.choices), launch_files)
+    except Exception as error:  # noqa: BLE001 - the run folder holds the traceback (error.txt)
         if hydra_cfg.mode == RunMode.MULTIRUN:
             # One failed job must not stop the sweep: it is recorded and reported.
             log.error("run %s failed: %s", run_dir, error)
             return
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
-
-
-def record_failure(run_dir: Path, error: Exception) -> None:
-    summary = runs.read_summary(run_dir) or {}
-    summary.update(status="failed", error=f"{type(error).__name__}: {error}", finished=runs.now())
-    runs.atomic_write_json(run_dir / runs.SUMMARY, summary)
-    runs.atomic_write_text(run_dir / "error.txt", traceback.format_exc())
 
 
 if __name__ == "__main__":

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
+from ablate.identity import run_id
+
 
 class ConfigError(ValueError):
     """A setting that cannot work; the message says what is wrong and what is allowed."""
@@ -14,18 +16,44 @@ def register_resolvers() -> None:
     OmegaConf.register_new_resolver("plus", lambda a, b: a + b, replace=True)
     # csv: a list override such as seeds=[0,1,2] becomes the sweep values "0,1,2".
     OmegaConf.register_new_resolver("csv", lambda xs: ",".join(str(x) for x in xs), replace=True)
+    # run_id: the identity hash of the whole config, for the run folder's name (ablate/identity.py).
+    OmegaConf.register_new_resolver("run_id", lambda *, _root_: run_id(_root_), replace=True)
+
+
+def integer(cfg: DictConfig, key: str, minimum: int | None = None, hint: str = "") -> int:
+    """``cfg[key]`` as an int, or a ConfigError naming the key, the value and what is allowed."""
+    value = OmegaConf.select(cfg, key)
+    allowed = "an integer" if minimum is None else f"an integer >= {minimum}"
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{key}={value!r}: expected {allowed}{hint}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"{key}={value}: expected {allowed}{hint}")
+    return value
 
 
 def validate(cfg: DictConfig) -> None:
-    """Checks that need no data; data-dependent checks happen where the data is read."""
-    if not 1 <= int(cfg.jet_order) <= 4:
-        raise ConfigError(f"jet_order={cfg.jet_order}: the jet order must be 1, 2, 3 or 4")
-    r = int(cfg.points_per_patch)
-    if r < 2:
-        raise ConfigError(f"points_per_patch={r}: a patch needs at least 2 points")
-    if int(cfg.neighbors) < 1:
-        raise ConfigError(f"neighbors={cfg.neighbors}: must be at least 1")
-    if cfg.selection.get("k") is not None and not 1 <= int(cfg.selection.k):
-        raise ConfigError(f"k={cfg.selection.k}: top-k must keep at least 1 point (k <= points_per_patch={r})")
-    if cfg.selection.get("k") is not None and int(cfg.selection.k) > r:
-        raise ConfigError(f"k={cfg.selection.k} is larger than points_per_patch={r}: top-k keeps 1..{r} points")
+    """Checks that need no data; data-dependent checks happen where the data is read.
+
+    The keys a user sets are checked before the values derived from them, so an error names
+    what was typed (``neighbors=-5``, not the ``points_per_patch=-4`` computed from it).
+    """
+    if not isinstance(cfg.get("learned"), bool):
+        raise ConfigError(f"learned={cfg.get('learned')!r}: expected true (a trained network) or false (a classic fit)")
+    order = integer(cfg, "jet_order", hint=" (the jet order: 1, 2, 3 or 4)")
+    if not 1 <= order <= 4:
+        raise ConfigError(f"jet_order={order}: the jet order must be 1, 2, 3 or 4")
+    if not cfg.learned:
+        integer(cfg, "neighbors", 1, hint=" (neighbours besides the query point)")
+    r = integer(cfg, "points_per_patch", 2, hint=" (a patch needs at least 2 points)")
+    if cfg.selection.get("k") is not None:
+        k = integer(cfg, "k", 1, hint=f" (top-k keeps 1..points_per_patch={r} points)")
+        if k > r:
+            raise ConfigError(f"k={k} is larger than points_per_patch={r}: top-k keeps 1..{r} points")
+    if cfg.learned:
+        integer(cfg, "seed", 0)
+        integer(cfg, "trainer.max_epochs", 1)
+        integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
+        integer(cfg, "datamodule.patches_per_shape", 1)
+    eval_points = OmegaConf.select(cfg, "datamodule.eval_points")
+    if eval_points is not None:
+        integer(cfg, "datamodule.eval_points", 1, hint=" or null (every .pidx point)")

@@ -3,70 +3,89 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from pathlib import Path
 
 import hydra
 import lightning as L
 import numpy as np
 import torch
-from lightning.pytorch.callbacks import LearningRateMonitor, ModelCheckpoint
+from lightning.pytorch.callbacks import LearningRateMonitor
 from lightning.pytorch.loggers import TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from ablate import runs
+from ablate.atomic import atomic_write_text
+from ablate.checkpoints import checkpoint_callbacks, resume_point
 from ablate.config import ConfigError, validate
 from ablate.data.benchmark import ensure_benchmark
 from ablate.data.pcpnet import write_table
 from ablate.evaluation import evaluate_shapes, summarize
+from ablate.identity import identity_hash, identity_inputs
 from ablate.lit import NormalEstimationModule
-from ablate.model.estimator import NormalEstimator
-from ablate.model.fit import PCAFitter
-from ablate.model.selection import TopKSelection
-from ablate.model.update import NoUpdate
 
 log = logging.getLogger(__name__)
-LAST_CHECKPOINT = "checkpoints/last.ckpt"
 
 
-def run_identity(cfg: DictConfig, trainable: bool) -> str:
-    """The config hash; a classic estimator is deterministic, so its seed is no part of it."""
-    if trainable:
-        return runs.config_hash(cfg)
-    unseeded = cfg.copy()
-    unseeded.seed = 0  # through interpolation this also fixes every seed derived from it
-    return runs.config_hash(unseeded)
+def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
+                   launch_files: Mapping[str, str] | None = None) -> dict | None:
+    """Runs `cfg` into `run_dir`; returns its summary, or None if it was already complete.
+
+    choices: the config group choices (Hydra's ``runtime.choices``), recorded in the summary;
+    launch_files: files for ``.hydra/`` (composed config, overrides), written once the folder
+    is known to be this run's. Raises RunFolderError, without touching the folder, when another
+    process uses it or another config's run is in it; any other failure is recorded in it.
+    """
+    run_dir = Path(run_dir)
+    inputs = identity_inputs(cfg)
+    identity = identity_hash(inputs)
+    with runs.RunFolder(run_dir) as folder:
+        state = folder.claim(identity, force=bool(cfg.get("force")))
+        if state == "complete":
+            log.info("%s is complete (config %s); pass force=true to run it again", run_dir, identity)
+            return None
+        if cfg.get("force"):
+            log.info("force=true: running %s from scratch (its earlier results were removed)", run_dir)
+        for name, text in (launch_files or {}).items():
+            atomic_write_text(run_dir / ".hydra" / name, text)
+        summary = {
+            "status": "running",
+            "error": None,
+            "experiment": cfg.get("name"),
+            "config_hash": identity,
+            "git_commit": runs.git_commit(Path(__file__).parent),
+            "seed": cfg.get("seed"),
+            "started": runs.now(),
+            "finished": None,
+            "machine": runs.machine(),
+            "budget": OmegaConf.select(cfg, "budget.name"),
+            "data": {"name": OmegaConf.select(cfg, "data.name")},
+            "choices": {k: v for k, v in choices.items() if not k.startswith("hydra")},
+            "identity": inputs,
+        }
+        folder.write_summary(summary)
+        try:
+            validate(cfg)
+            summary["settings"] = settings(cfg, summary["choices"])
+            return _train_and_evaluate(cfg, folder, summary)
+        except BaseException as error:
+            folder.record_failure(summary, error)
+            raise
 
 
-def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
-    """Runs `cfg` into `run_dir`; returns its summary, or None if it was already complete."""
-    validate(cfg)
+def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict) -> dict:
+    run_dir, identity = folder.path, summary["config_hash"]
+    runs.atomic_write_text(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     # Seed before the network is built, so its initial weights depend on the seed alone and not
     # on what ran earlier in the process (a multirun runs its jobs one after another in one process).
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
     module = NormalEstimationModule.from_config(cfg)
-    estimator = module.estimator
-    identity = run_identity(cfg, module.trainable)
-    if runs.is_complete(run_dir, identity) and not cfg.force:
-        log.info("%s is complete (config %s); pass force=true to run it again", run_dir, identity)
-        return None
-
-    summary = {
-        "status": "running",
-        "error": None,
-        "experiment": cfg.name,
-        "config_hash": identity,
-        "git_commit": runs.git_commit(Path(__file__).parent),
-        "seed": int(cfg.seed),
-        "started": runs.now(),
-        "finished": None,
-        "machine": runs.machine(),
-        "budget": cfg.budget.name,
-        "data": {"name": cfg.data.name},
-        "settings": settings(cfg, estimator),
-    }
-    runs.atomic_write_json(run_dir / runs.SUMMARY, summary)
-    runs.atomic_write_text(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    if module.trainable != cfg.learned:
+        raise ConfigError(
+            f"learned={cfg.learned} but the estimator has {'' if module.trainable else 'no '}parameters to train: "
+            f"set learned={str(module.trainable).lower()}"
+        )
 
     root = ensure_benchmark(cfg.data)
     summary["data"] = benchmark_identity(cfg, root)
@@ -84,22 +103,23 @@ def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
         cfg.trainer,
         default_root_dir=str(run_dir),
         logger=TensorBoardLogger(save_dir=str(run_dir), name="tensorboard", version=""),
-        callbacks=[
-            ModelCheckpoint(dirpath=str(run_dir / "checkpoints"), save_last=True, save_top_k=0),
-            LearningRateMonitor(logging_interval="epoch"),
-        ],
+        callbacks=[*checkpoint_callbacks(run_dir, identity, OmegaConf.select(cfg, "checkpoint.every_n_train_steps")),
+                   LearningRateMonitor(logging_interval="epoch")],
         enable_checkpointing=True,
     )
     if module.trainable:
-        last = run_dir / LAST_CHECKPOINT
-        trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if last.exists() else None)
+        train(trainer, module, datamodule, run_dir, identity)
 
     batches = trainer.predict(module, dataloaders=datamodule.test_dataloader())
     predicted = gather_predictions(batches, datamodule)
     truth = {name: datamodule.cloud(name).normals[datamodule.eval_indices(name)] for name in datamodule.test_names}
     per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
+    expected = {name: len(datamodule.eval_indices(name)) for name in datamodule.test_names}
+    if len(per_shape) != sum(len(v) for v in datamodule.splits.values()) or any(
+            n != expected[name] for name, n in zip(per_shape["shape"], per_shape["n_points"])):
+        raise RuntimeError("the evaluation does not cover every test shape at its evaluation points")
     write_normals(run_dir, predicted, datamodule)
-    runs.atomic_write_text(run_dir / runs.METRICS, per_shape.to_csv(index=False, float_format="%.6f"))
+    summary["metrics"] = folder.write_metrics(per_shape)
 
     values = summarize(per_shape)
     summary.update(
@@ -108,22 +128,40 @@ def run_experiment(cfg: DictConfig, run_dir: Path) -> dict | None:
         splits={k: v for k, v in values.items() if k != "Average"},
         average=values["Average"],
     )
-    runs.atomic_write_json(run_dir / runs.SUMMARY, summary)
+    folder.write_summary(summary)
     log.info("Average RMSE %.2f deg -> %s", values["Average"]["rmse"], run_dir)
     return summary
 
 
-def settings(cfg: DictConfig, estimator: NormalEstimator) -> dict:
-    """The few settings the reports select runs by, read off the built estimator."""
-    learned = estimator.trainable
+def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_dir: Path, identity: str) -> None:
+    """Fit, resuming from the run's own last checkpoint; refuses a training that takes no step."""
+    batches = len(datamodule.train_dataloader())
+    if batches == 0:
+        raise ConfigError(
+            f"the training set yields no full batch: {len(datamodule.train_names)} training clouds x "
+            f"datamodule.patches_per_shape={datamodule.patches_per_shape} patches < "
+            f"datamodule.batch_size={datamodule.batch_size}; lower the batch size or draw more patches"
+        )
+    resume = resume_point(run_dir, identity)
+    if resume is not None:
+        log.info("resuming %s from %s (saved in epoch %d at step %d)", run_dir, resume[0].relative_to(run_dir),
+                 resume[1]["epoch"], resume[1]["step"])
+    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
+    if trainer.global_step == 0:
+        raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
+
+
+def settings(cfg: DictConfig, choices: Mapping[str, str]) -> dict:
+    """The few settings the reports select runs by, read from the config and its group choices."""
+    learned = bool(cfg.learned)
     return {
-        "method": "learned" if learned else ("pca" if isinstance(estimator.fit, PCAFitter) else "jet"),
+        "method": "learned" if learned else choices.get("fit"),
         "points_per_patch": int(cfg.points_per_patch),
         "k": int(cfg.k),
         "neighbors": int(cfg.neighbors),
         "jet_order": int(cfg.jet_order),
-        "update": not isinstance(estimator.update, NoUpdate),
-        "selection": "topk" if isinstance(estimator.selection, TopKSelection) else "none",
+        "update": choices.get("update") != "none",
+        "selection": choices.get("selection"),
         "width": float(cfg.backbone.width) if learned else None,
     }
 

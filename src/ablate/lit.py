@@ -10,6 +10,7 @@ import hydra
 import lightning as L
 import torch
 from torch import nn
+from torchmetrics import MeanMetric
 
 from ablate.data.patches import to_world
 from ablate.model.estimator import build_estimator
@@ -41,6 +42,9 @@ class NormalEstimationModule(L.LightningModule):
         self.optimizer_factory = optimizer
         self.scheduler_factory = scheduler
         self._epoch_weights: list[torch.Tensor] = []
+        # Means over every validation point, whatever the batches (and, under DDP, the ranks).
+        self.val_squared_angle = MeanMetric()
+        self.val_within_10 = MeanMetric()
 
     @classmethod
     def from_config(cls, cfg) -> NormalEstimationModule:
@@ -78,9 +82,15 @@ class NormalEstimationModule(L.LightningModule):
     def validation_step(self, batch, batch_idx):
         out = self.estimator(batch["points"])
         angle = unoriented_angle_deg(out.normal, batch["normal"])
-        batch_size = batch["points"].shape[0]
-        self.log("val/rmse", angle.pow(2).mean().sqrt(), batch_size=batch_size, prog_bar=True)
-        self.log("val/pgp10", (angle < 10).float().mean(), batch_size=batch_size)
+        self.val_squared_angle.update(angle.pow(2))
+        self.val_within_10.update((angle < 10).float())
+
+    def on_validation_epoch_end(self):
+        # The RMSE of the whole validation set: the root of the mean over all its points.
+        self.log("val/rmse", self.val_squared_angle.compute().sqrt(), prog_bar=True)
+        self.log("val/pgp10", self.val_within_10.compute())
+        self.val_squared_angle.reset()
+        self.val_within_10.reset()
 
     def predict_step(self, batch, batch_idx, dataloader_idx=0):
         out = self.estimator(batch["points"])

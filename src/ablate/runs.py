@@ -1,26 +1,44 @@
-"""A run's folder: its identity, atomic writes, and whether it is already complete."""
+"""A run's folder: one writer at a time, whose run it is, and whether its results are complete.
+
+A folder belongs to one identity (ablate/identity.py): the hash in its ``summary.json``. A run
+of another config never resumes, skips or overwrites it. Its results count as complete only
+while ``metrics.csv`` is byte for byte the file the run wrote (its SHA-256 is in the summary)
+and has one row per test shape.
+"""
 
 from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import io
 import json
 import os
 import platform
+import shutil
 import subprocess
+import traceback
 from pathlib import Path
 from typing import Any
 
-import torch
-from omegaconf import DictConfig, OmegaConf
+import filelock
+import numpy as np
+import pandas as pd
 
-from ablate.atomic import atomic_write_text
+from ablate.atomic import atomic_write_bytes, atomic_write_text
 
 SUMMARY = "summary.json"
 METRICS = "metrics.csv"
 NORMALS_DIR = "normals"
-# Keys that say how to run, not what is run: they do not change a run's identity.
-_NOT_IDENTITY = ("hydra", "force", "seeds")
+ERROR = "error.txt"
+LOCK = ".lock"
+OWNER = ".owner"  # who holds the lock: read by a second process to say who is in its way
+METRICS_COLUMNS = ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
+# What a forced re-run removes before it starts: every result of the earlier run.
+RESULTS = ("checkpoints", "tensorboard", METRICS, NORMALS_DIR, ERROR)
+
+
+class RunFolderError(RuntimeError):
+    """A run folder this run may not use, or cannot read; the message says the way out."""
 
 
 def now() -> str:
@@ -29,15 +47,6 @@ def now() -> str:
 
 def atomic_write_json(path: Path, data: Any) -> None:
     atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False) + "\n")
-
-
-def config_hash(cfg: DictConfig) -> str:
-    """Short hash of the resolved config, leaving out keys that do not change results."""
-    plain = OmegaConf.to_container(cfg, resolve=True)
-    for key in _NOT_IDENTITY:
-        plain.pop(key, None)
-    blob = json.dumps(plain, sort_keys=True, default=str).encode()
-    return hashlib.sha256(blob).hexdigest()[:12]
 
 
 def git_commit(cwd: Path | None = None) -> str | None:
@@ -56,6 +65,8 @@ def git_commit(cwd: Path | None = None) -> str | None:
 
 
 def machine() -> dict[str, Any]:
+    import torch  # here, so that the report (which reads run folders) does not load torch
+
     return {
         "host": platform.node(),
         "platform": platform.platform(),
@@ -71,7 +82,7 @@ def read_json(path: Path) -> dict[str, Any] | None:
     """The parsed file, or None if it is missing or unreadable."""
     try:
         return json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError):
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
 
 
@@ -79,7 +90,164 @@ def read_summary(run_dir: Path) -> dict[str, Any] | None:
     return read_json(Path(run_dir) / SUMMARY)
 
 
+# ----------------------------------------------------------------------------- metrics.csv
+
+
+def metrics_bytes(per_shape: pd.DataFrame) -> bytes:
+    """The bytes of ``metrics.csv`` for per-shape results (one row per test shape)."""
+    return per_shape[METRICS_COLUMNS].to_csv(index=False, float_format="%.6f").encode()
+
+
+def metrics_record(data: bytes, per_shape: pd.DataFrame) -> dict[str, Any]:
+    """What ``summary.json`` keeps about ``metrics.csv``: digest, rows per split, points."""
+    return {
+        "sha256": hashlib.sha256(data).hexdigest(),
+        "rows": int(len(per_shape)),
+        "shapes_per_split": {str(k): int(v) for k, v in per_shape.groupby("split", sort=False).size().items()},
+        "n_points": int(per_shape["n_points"].sum()),
+    }
+
+
+def read_metrics(run_dir: Path, summary: dict[str, Any]) -> pd.DataFrame:
+    """The per-shape results of a complete run, checked against its summary.
+
+    Raises RunFolderError naming the file when metrics.csv is missing, differs from the file
+    the run wrote (truncated, edited), has a non-number or does not cover the test shapes.
+    """
+    path = Path(run_dir) / METRICS
+    record = summary.get("metrics")
+    if not isinstance(record, dict) or "sha256" not in record:
+        raise RunFolderError(f"{path.parent / SUMMARY}: no metrics digest (written by an older ablate?); run it again")
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise RunFolderError(f"{path}: cannot read ({err.strerror or err})") from None
+    if hashlib.sha256(data).hexdigest() != record["sha256"]:
+        raise RunFolderError(f"{path}: not the file the run wrote (truncated or edited: its SHA-256 differs from summary.json)")
+    frame = check_metrics(pd.read_csv(io.BytesIO(data), dtype={"split": str, "shape": str},
+                                      keep_default_na=False, na_values=[""]), str(path))
+    counts = {str(k): int(v) for k, v in frame.groupby("split", sort=False).size().items()}
+    if counts != record.get("shapes_per_split") or int(frame["n_points"].sum()) != record.get("n_points"):
+        raise RunFolderError(f"{path}: rows per split {counts} or points do not match summary.json")
+    return frame
+
+
+def check_metrics(frame: pd.DataFrame, source: str) -> pd.DataFrame:
+    """Per-shape rows with numeric metrics and positive point counts, or RunFolderError.
+
+    ``frame`` is (part of) a CSV file read with its default index, so row label i is file
+    line i + 2 (after the header); ``source`` names the file in the message.
+    """
+    frame = frame.copy()
+    missing = [c for c in METRICS_COLUMNS if c not in frame.columns]
+    if missing:
+        raise RunFolderError(f"{source}: lacks columns {', '.join(missing)}")
+    if frame.empty:
+        raise RunFolderError(f"{source}: no rows")
+    for column in ("rmse", "pgp5", "pgp10", "n_points"):
+        values = pd.to_numeric(frame[column], errors="coerce").astype(float)
+        bad = ~np.isfinite(values)
+        if column == "n_points":
+            bad |= (values <= 0) | (values != values.round())
+        if bad.any():
+            i = int(bad.to_numpy().argmax())
+            raise RunFolderError(f"{source} line {frame.index[i] + 2}: {column}={str(frame[column].iloc[i])!r} is not a valid number")
+        frame[column] = values.astype(int) if column == "n_points" else values.astype(float)
+    duplicated = frame.duplicated(["split", "shape"])
+    if duplicated.any():
+        i = int(duplicated.to_numpy().argmax())
+        raise RunFolderError(f"{source} line {frame.index[i] + 2}: shape {frame['shape'].iloc[i]} of split {frame['split'].iloc[i]} appears twice")
+    return frame
+
+
+# ----------------------------------------------------------------------------- the folder
+
+
 def is_complete(run_dir: Path, identity: str) -> bool:
-    """True when the folder holds finished results of this very configuration."""
+    """True when the folder holds finished, intact results of this very configuration."""
     summary = read_summary(run_dir)
-    return bool(summary) and summary.get("status") == "complete" and summary.get("config_hash") == identity
+    if not summary or summary.get("status") != "complete" or summary.get("config_hash") != identity:
+        return False
+    try:
+        read_metrics(run_dir, summary)
+    except RunFolderError:
+        return False
+    return True
+
+
+class RunFolder:
+    """Exclusive use of one run folder, for as long as the ``with`` block lasts.
+
+    The lock is an OS file lock (``filelock``), released by the kernel when its process dies,
+    so a killed run leaves no stale lock. A second process exits at once with a message that
+    names the folder and the process holding it.
+    """
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._lock = filelock.FileLock(self.path / LOCK, timeout=0)
+
+    def __enter__(self) -> RunFolder:
+        self.path.mkdir(parents=True, exist_ok=True)
+        try:
+            self._lock.acquire()
+        except filelock.Timeout:
+            owner = (self.path / OWNER).read_text().strip() if (self.path / OWNER).is_file() else "another process"
+            raise RunFolderError(
+                f"{self.path} is in use by {owner}: wait for it to finish, or give this run another folder "
+                "(hydra.run.dir=...)"
+            ) from None
+        atomic_write_text(self.path / OWNER, f"pid {os.getpid()} on {platform.node()} since {now()}\n")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        (self.path / OWNER).unlink(missing_ok=True)
+        self._lock.release()
+
+    def claim(self, identity: str, force: bool) -> str:
+        """Whose folder this is: 'complete' (skip), 'resume' or 'new'; RunFolderError if another config's.
+
+        ``force`` makes a run of this config start from scratch: its earlier results are removed.
+        """
+        path = self.path / SUMMARY
+        summary = None
+        if path.exists():
+            summary = read_json(path)
+            if not isinstance(summary, dict):
+                raise RunFolderError(
+                    f"{path}: unreadable, so it is unknown which config this folder holds; "
+                    "delete the folder or give this run another one (hydra.run.dir=...)"
+                )
+            theirs = summary.get("config_hash")
+            if theirs != identity:
+                raise RunFolderError(
+                    f"{self.path} holds another configuration's run (config {theirs}, status "
+                    f"{summary.get('status')}), this config is {identity}: give this run another folder "
+                    "(hydra.run.dir=...) or delete that one"
+                )
+        if force:
+            for name in RESULTS:
+                target = self.path / name
+                if target.is_dir():
+                    shutil.rmtree(target)
+                else:
+                    target.unlink(missing_ok=True)
+            return "new"
+        if is_complete(self.path, identity):
+            return "complete"
+        return "resume" if summary is not None else "new"
+
+    def write_summary(self, summary: dict[str, Any]) -> None:
+        atomic_write_json(self.path / SUMMARY, summary)
+
+    def write_metrics(self, per_shape: pd.DataFrame) -> dict[str, Any]:
+        """Write metrics.csv; returns its record for the summary."""
+        data = metrics_bytes(per_shape)
+        atomic_write_bytes(self.path / METRICS, data)
+        return metrics_record(data, per_shape)
+
+    def record_failure(self, summary: dict[str, Any], error: BaseException) -> None:
+        """Mark the run failed, with the one-line error in the summary and the traceback beside it."""
+        message = f"{type(error).__name__}: {error}".strip().rstrip(":")
+        self.write_summary({**summary, "status": "failed", "error": message, "finished": now()})
+        atomic_write_text(self.path / ERROR, "".join(traceback.format_exception(error)))

@@ -76,6 +76,18 @@ def test_ensure_benchmark_errors(tmp_path, tiny_benchmark, tiny_params):
     assert ensure_benchmark({"kind": "pcpnet", "root": str(tiny_benchmark)}) == tiny_benchmark
 
 
+def test_a_bad_mesh_is_refused_before_any_cloud_is_written(tmp_path):
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    (meshes / "good.off").write_text("OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n")
+    (meshes / "flat.off").write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n2 0 0\n3 0 1 2\n")
+    root = tmp_path / "bench"
+    with pytest.raises(BenchmarkConfigError, match=r"flat.off: every face has zero area"):
+        ensure_benchmark({"kind": "meshes", "root": str(root), "mesh_dir": str(meshes), "train": ["good"],
+                          "test": ["flat"], "n_points": 500, "n_eval": 10, "progress": False})
+    assert not root.exists() or not list(root.iterdir())
+
+
 def run_build(*overrides: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "ablate.build", *overrides], cwd=REPO, capture_output=True, text=True, timeout=120)
 

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import os
 import shutil
 import time
 from pathlib import Path
@@ -88,6 +89,8 @@ def _write(path: Path, text: str) -> None:
         ("pidx", "0\n5\n", "line 2"),
         ("pidx", "0\n1.5\n", "line 2"),
         ("curv", "0 0\n0 0\n0 0\n", "expected 2 rows"),
+        ("normals", "0 0 1\n0 0 0\n", "line 2: a zero normal"),
+        ("pidx", "1\n\n1\n", "line 3: index 1 is listed twice"),
     ],
 )
 def test_malformed(tmp_path, ext, text, expected):
@@ -106,6 +109,37 @@ def test_missing_file(tmp_path):
         read_shape(tmp_path, "s", cache_dir=tmp_path / "cache")
     with pytest.raises(PCPNetFormatError, match=r"nothing\.xyz: file not found"):
         read_shape(tmp_path, "nothing", cache_dir=tmp_path / "cache")
+
+
+def test_cache_is_keyed_by_content_not_size_and_mtime(tmp_path):
+    write_shape(tmp_path, small_cloud(curv=False))
+    cache = tmp_path / "cache"
+    first = read_shape(tmp_path, "blob", cache)
+    xyz = tmp_path / "blob.xyz"
+    stat = xyz.stat()
+    text = xyz.read_text()
+    edited = text.replace(text[:1], "9" if text[0] != "9" else "8", 1)  # same length
+    xyz.write_text(edited)
+    os.utime(xyz, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    assert xyz.stat().st_size == stat.st_size and xyz.stat().st_mtime_ns == stat.st_mtime_ns
+    again = read_shape(tmp_path, "blob", cache)
+    assert again.points[0, 0] != first.points[0, 0]
+    assert again.points[0, 0] == pytest.approx(float(edited.split()[0]))
+
+
+@pytest.mark.parametrize("name", ["../../other/sphere", "/etc/passwd", "a/b", "..", "a\\b"])
+def test_shape_names_must_be_plain(tmp_path, name):
+    (tmp_path / "list.txt").write_text(f"ok\n{name}\n")
+    with pytest.raises(PCPNetFormatError, match=r"list.txt line 2: .* is not a plain shape name"):
+        read_shape_list(tmp_path, "list.txt")
+    with pytest.raises(PCPNetFormatError, match="not a plain shape name"):
+        read_shape(tmp_path, name, cache_dir=tmp_path / "cache")
+
+
+def test_a_name_listed_twice_is_refused(tmp_path):
+    (tmp_path / "list.txt").write_text("x\ny\n\nx\n")
+    with pytest.raises(PCPNetFormatError, match=r"list.txt line 4: x is listed twice \(first on line 1\)"):
+        read_shape_list(tmp_path, "list.txt")
 
 
 def test_shape_lists(tmp_path):

@@ -97,11 +97,18 @@ def test_read_mesh_polygons(tmp_path):
     assert vertices.shape == (4, 3) and faces.shape == (2, 3)
 
 
-@pytest.mark.parametrize("text", ["OFF\n3 1 0\n0 0 0\n1 0 0\n", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "PLY?\n"])
-def test_read_mesh_errors(tmp_path, text):
+@pytest.mark.parametrize(("text", "message"), [
+    ("OFF\n3 1 0\n0 0 0\n1 0 0\n", "file ends early"),
+    ("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "face index out of range"),
+    ("PLY?\n", "expected an OFF header"),
+    ("", "empty file, expected an OFF header"),
+    ("# only a comment\n\n", "empty file"),
+    ("OFF\n3 1 0\n0 0 0\n1 0 0\n2 0 0\n3 0 1 2\n", "every face has zero area"),
+])
+def test_read_mesh_errors(tmp_path, text, message):
     bad = tmp_path / "bad.off"
     bad.write_text(text)
-    with pytest.raises(MeshFormatError, match="bad.off"):
+    with pytest.raises(MeshFormatError, match=f"bad.off: .*{message}"):
         read_mesh(bad)
     with pytest.raises(MeshFormatError, match="nothing.off"):
         read_mesh(tmp_path / "nothing.off")

@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from ablate.report.collect import SPLITS
+from ablate.runs import RunFolder
 
 SHAPES = ("a", "b")
 
@@ -34,12 +35,12 @@ def write_run(root: Path, rel: str, experiment: str, settings: dict, seed: int, 
                                    "seed": 0},
         "settings": full, "splits": {}, "average": {},
     }
-    (run / "summary.json").write_text(json.dumps(summary))
     if status == "complete":
         rows = [{"split": split, "shape": f"{shape}_{split}",
                  "rmse": level + sign * spread * (i + 1), "pgp5": pgp, "pgp10": pgp,
                  "n_points": 100}
                 for i, split in enumerate(SPLITS)
                 for shape, sign in zip(SHAPES, (1, -1))]
-        pd.DataFrame(rows).to_csv(run / "metrics.csv", index=False)
+        summary["metrics"] = RunFolder(run).write_metrics(pd.DataFrame(rows))
+    (run / "summary.json").write_text(json.dumps(summary))
     return run

@@ -129,9 +129,13 @@ def test_from_csv_rebuilds_the_same_tables(report, tmp_path):
 
 
 def test_cli(runs, tmp_path, capsys):
-    assert main(["--runs", str(runs), "--out", str(tmp_path / "cli")]) == 0
-    printed = capsys.readouterr().out
-    assert "table3: 21/56 RMSE cells filled" in printed
+    # The tree holds a run whose summary.json is unreadable: the tables are written, and the
+    # exit status says that a run was left out.
+    assert main(["--runs", str(runs), "--out", str(tmp_path / "cli")]) == 1
+    printed = capsys.readouterr()
+    assert "table3: 21/56 RMSE cells filled" in printed.out
+    assert "1 run(s) left out" in printed.err
+    assert main(["--from-csv", str(tmp_path / "cli" / "results.csv"), "--out", str(tmp_path / "again")]) == 0
     assert {p.name for p in (tmp_path / "cli").iterdir()} >= {
         "table1.tex", "table1.md", "table1.csv", "table3.tex", "results.csv", "README.md"}
     with pytest.raises(SystemExit) as exit_info:

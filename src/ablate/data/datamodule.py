@@ -213,7 +213,13 @@ class PatchDataModule(lightning.LightningDataModule):
         (``loader.sampler.set_epoch(epoch)``, which Lightning calls). An incomplete last batch
         is dropped: the transformers' BatchNorm cannot train on a batch of one patch."""
         self.setup()
-        return self._loader(self.train_names, BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False, drop_last=True))
+        plan = BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False, drop_last=True)
+        if self.trainer is not None:
+            # Lightning iterates (and prefetches) a new loader before its first set_epoch, so a run
+            # resumed at epoch e would start with epoch 0's draw: start the plan where Lightning's
+            # fit loop is (the value it passes to set_epoch).
+            plan.set_epoch(self.trainer.fit_loop.epoch_progress.current.processed)
+        return self._loader(self.train_names, plan)
 
     def val_dataloader(self) -> DataLoader:
         """The same seeded draw of val_patches_per_shape points per validation cloud each time."""

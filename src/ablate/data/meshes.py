@@ -26,6 +26,8 @@ def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
     # Comments and blank lines may appear anywhere; the counts may share the header's line.
     lines = [ln.split("#", 1)[0].split() for ln in path.read_text().splitlines()]
     tokens = [t for t in lines if t]
+    if not tokens:
+        raise MeshFormatError(f"{path}: empty file, expected an OFF header")
     head = tokens[0]
     if not head[0].endswith("OFF"):
         raise MeshFormatError(f"{path}: expected an OFF header, got {' '.join(head)!r}")
@@ -52,7 +54,8 @@ def _read_trimesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
 def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a triangle mesh: vertices (V, 3) float64, faces (F, 3) int64.
 
-    Raises MeshFormatError naming the file when it is missing, unreadable or inconsistent.
+    Raises MeshFormatError naming the file when it is missing, unreadable, inconsistent or has
+    no area to sample (the builder reads every mesh before it writes the first cloud).
     """
     path = Path(path)
     if not path.is_file():
@@ -72,6 +75,9 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         raise MeshFormatError(f"{path}: face index out of range [0, {len(vertices)})")
     if not np.isfinite(vertices).all():
         raise MeshFormatError(f"{path}: non-finite vertex coordinates")
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    if not np.linalg.norm(np.cross(b - a, c - a), axis=1).sum() > 0:
+        raise MeshFormatError(f"{path}: every face has zero area, nothing to sample; check the file")
     return vertices, faces
 
 

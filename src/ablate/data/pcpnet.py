@@ -6,8 +6,13 @@ optionally ``NAME.curv`` (two principal curvatures), plus list files naming the 
 set, one name a line, without extension.
 
 Parsed shapes are cached as ``.npz`` files outside the benchmark folder (which may be
-read-only), keyed by each source file's path, size and modification time, so a second load of a
-100k-point shape takes a few milliseconds.
+read-only), keyed by a digest of the source files' contents (a file edited in place with the
+same size and modification time is parsed again), so a second load of a 100k-point shape takes
+a few milliseconds.
+
+Shape names come from list files and become file names, so they must be plain names: no path
+separators, no ``..``, nothing absolute. Nothing here writes into a benchmark folder except
+``write_shape`` / ``write_shape_list``, which the builder calls on its own output folder.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ SPLITS: dict[str, str] = {
 TRAIN_LIST = "trainingset_whitenoise.txt"
 VALIDATION_LIST = "validationset_whitenoise.txt"  # optional in a benchmark folder
 
-_CACHE_VERSION = "1"
+_CACHE_VERSION = "2"
 
 
 class PCPNetFormatError(ValueError):
@@ -55,6 +60,18 @@ class PointCloud:
 
 
 # ----------------------------------------------------------------------------- parsing
+
+
+def check_name(name: str, where: str = "") -> str:
+    """``name`` if it is a plain shape name (a file stem inside its folder), else PCPNetFormatError."""
+    bad = (not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name
+           or Path(name).is_absolute() or name != name.strip())
+    if bad:
+        raise PCPNetFormatError(
+            f"{where or 'shape name'}: {name!r} is not a plain shape name (expected a file name without "
+            "folders, '..' or surrounding spaces)"
+        )
+    return name
 
 
 def _read_lines(path: Path) -> list[str]:
@@ -113,6 +130,11 @@ def _first_unparsable(rows: list[list[str]], kind: type) -> int:
     raise AssertionError("no unparsable row")  # only called after a parse failed
 
 
+def _line_of(path: Path, row: int) -> int:
+    """1-based file line of the ``row``-th non-blank line of ``path``."""
+    return [i + 1 for i, line in enumerate(_read_lines(path)) if line.strip()][row]
+
+
 def _parse_shape(root: Path, name: str) -> PointCloud:
     xyz = root / f"{name}.xyz"
     points = _parse_table(xyz, 3, np.float64)
@@ -121,15 +143,28 @@ def _parse_shape(root: Path, name: str) -> PointCloud:
     n = len(points)
     if len(normals) != n:
         raise PCPNetFormatError(f"{normals_path}: expected {n} normals (one per point of {xyz.name}), got {len(normals)}")
+    zero = np.linalg.norm(normals, axis=1) < 1e-6
+    if zero.any():
+        raise PCPNetFormatError(
+            f"{normals_path} line {_line_of(normals_path, int(np.argmax(zero)))}: a zero normal "
+            "(no direction to score against); fix or drop that point"
+        )
     pidx_path = root / f"{name}.pidx"
     pidx = _parse_table(pidx_path, 1, np.int64)
     out = (pidx < 0) | (pidx >= n)
     if out.any():
-        # The bad entry's line: pidx files have no blank lines in practice, but count them anyway.
-        rows = [i + 1 for i, line in enumerate(_read_lines(pidx_path)) if line.strip()]
         bad = int(np.argmax(out))
         raise PCPNetFormatError(
-            f"{pidx_path} line {rows[bad]}: expected an index in [0, {n}), got {pidx[bad]}"
+            f"{pidx_path} line {_line_of(pidx_path, bad)}: expected an index in [0, {n}), got {pidx[bad]}"
+        )
+    _, first = np.unique(pidx, return_index=True)
+    if len(first) != len(pidx):
+        repeat = np.ones(len(pidx), dtype=bool)
+        repeat[first] = False
+        i = int(np.argmax(repeat))  # the first entry in file order that repeats an earlier one
+        raise PCPNetFormatError(
+            f"{pidx_path} line {_line_of(pidx_path, i)}: index {pidx[i]} is listed twice "
+            "(each evaluation point must be listed once)"
         )
     curv_path = root / f"{name}.curv"
     curv = None
@@ -151,16 +186,19 @@ def default_cache_dir() -> Path:
 
 
 def _cache_path(root: Path, name: str, cache_dir: Path | None) -> Path:
-    """Cache file for a shape: one folder per benchmark root, one key per set of source files."""
+    """Cache file for a shape: one folder per benchmark root, one key per content of its files.
+
+    BLAKE2b of the bytes: about 1 GB/s, a few ms for a 100k-point shape's text files.
+    """
     root = root.resolve()
     folder = (cache_dir or default_cache_dir()) / "pcpnet" / hashlib.sha1(str(root).encode()).hexdigest()[:16]
-    key = hashlib.sha1(_CACHE_VERSION.encode())
+    key = hashlib.blake2b(_CACHE_VERSION.encode(), digest_size=16)
     for ext in ("xyz", "normals", "pidx", "curv"):
         path = root / f"{name}.{ext}"
         if path.exists():
-            st = path.stat()
-            key.update(f"{path}|{st.st_size}|{st.st_mtime_ns};".encode())
-    return folder / f"{name}.{key.hexdigest()[:16]}.npz"
+            key.update(f"{ext}:".encode())
+            key.update(path.read_bytes())
+    return folder / f"{name}.{key.hexdigest()}.npz"
 
 
 def read_shape(root: str | Path, name: str, cache_dir: str | Path | None = None) -> PointCloud:
@@ -170,6 +208,7 @@ def read_shape(root: str | Path, name: str, cache_dir: str | Path | None = None)
     Raises PCPNetFormatError for a missing or malformed file.
     """
     root = Path(root)
+    check_name(name)
     if not (root / f"{name}.xyz").is_file():
         raise PCPNetFormatError(f"{root / (name + '.xyz')}: file not found")
     cache = _cache_path(root, name, Path(cache_dir) if cache_dir is not None else None)
@@ -195,12 +234,25 @@ def read_shape(root: str | Path, name: str, cache_dir: str | Path | None = None)
 
 
 def read_shape_list(root: str | Path, list_file: str) -> list[str]:
-    """Shape names listed in ``root/list_file``, one a line, blank lines ignored."""
+    """Shape names listed in ``root/list_file``, one a line, blank lines ignored.
+
+    Each must be a plain name (check_name) and appear once; errors name the file and line.
+    """
     path = Path(root) / list_file
-    names = [line.strip() for line in _read_lines(path) if line.strip()]
+    names: dict[str, int] = {}
+    for number, line in enumerate(_read_lines(path), start=1):
+        name = line.strip()
+        if not name:
+            continue
+        check_name(name, f"{path} line {number}")
+        if name in names:
+            raise PCPNetFormatError(
+                f"{path} line {number}: {name} is listed twice (first on line {names[name]}); list each shape once"
+            )
+        names[name] = number
     if not names:
         raise PCPNetFormatError(f"{path}: empty list, expected one shape name per line")
-    return names
+    return list(names)
 
 
 # ----------------------------------------------------------------------------- writing

@@ -14,8 +14,7 @@ import pandas as pd
 
 from ablate.atomic import atomic_write_text
 
-from .collect import (RESULT_COLUMNS, STATUS_COLUMNS, choose_benchmark, filter_benchmark,
-                      load_runs, read_table)
+from .collect import RESULT_COLUMNS, choose_benchmark, filter_benchmark, load_runs, read_results_csv
 from .render import failed_lines, provenance, write_readme, write_table
 from .tables import TABLES, TableResult, build_table
 
@@ -28,6 +27,7 @@ class Report:
 
     tables: list[TableResult]
     failed: list[str]
+    malformed: int  # runs whose results failed the integrity checks (left out of every table)
     note: str | None
     files: list[Path]
 
@@ -43,12 +43,6 @@ class Report:
         return "\n".join(lines)
 
 
-def _status_from_results(results: pd.DataFrame) -> pd.DataFrame:
-    """A status frame for results read back from CSV: every run in it was complete."""
-    runs = results.drop_duplicates("run_dir").assign(status="complete", error=None)
-    return runs.reindex(columns=list(STATUS_COLUMNS)).reset_index(drop=True)
-
-
 def _seeds(*frames: pd.DataFrame) -> list[int]:
     """Every seed any run folder used: the seeds each column is expected to have."""
     return sorted({int(s) for frame in frames for s in frame["seed"].dropna()})
@@ -58,8 +52,7 @@ def build_report(runs_dir: Path, out: Path, data: str | None = None, budget: str
                  from_csv: Path | None = None) -> Report:
     """Read the runs (or a results.csv), build every table and write all report files."""
     if from_csv is not None:
-        results = read_table(Path(from_csv))
-        status = _status_from_results(results)
+        results, status = read_results_csv(Path(from_csv))
         source = f"{from_csv} (rebuilt from CSV: failed runs are not recorded in it)"
     else:
         results, status = load_runs(Path(runs_dir))
@@ -77,4 +70,4 @@ def build_report(runs_dir: Path, out: Path, data: str | None = None, budget: str
     results_csv = out / "results.csv"
     atomic_write_text(results_csv, results[list(RESULT_COLUMNS)].to_csv(index=False))
     files += [results_csv, write_readme(tables, prov, out)]
-    return Report(tables, failed_lines(status), note, files)
+    return Report(tables, failed_lines(status), int((status["status"] == "malformed").sum()), note, files)

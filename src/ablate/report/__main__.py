@@ -35,9 +35,13 @@ def main(argv: list[str] | None = None) -> int:
         sys.exit(f"ablate.report: {source} does not exist")
     try:
         report = build_report(args.runs, args.out, args.data, args.budget, args.from_csv)
-    except (ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv
+    except (OSError, ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv
         sys.exit(f"ablate.report: {exc}")
     print(report.summary())
+    if report.malformed:
+        print(f"ablate.report: {report.malformed} run(s) left out: their results failed the integrity "
+              "checks (listed above); run them again", file=sys.stderr)
+        return 1
     return 0
 
 

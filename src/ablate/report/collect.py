@@ -1,9 +1,11 @@
-"""Read run folders (written by the runner) into tidy DataFrames.
+"""Read run folders (written by the runner), or a report's results.csv, into tidy DataFrames.
 
 A run folder is any directory under ``runs/`` holding ``summary.json``, ``metrics.csv`` or a
 Hydra ``.hydra/`` folder; the last two catch runs killed before they wrote a summary. Nothing in
 here raises on a bad run: problems end up in the ``status``/``error`` columns of
-:func:`collect_status` so the report can list them.
+:func:`collect_status` so the report can list them. A run's numbers are used only when they
+pass the runner's integrity checks (``ablate.runs.read_metrics``): a truncated, edited or
+partial result is listed as ``malformed`` with the file named, never averaged.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ import json
 from pathlib import Path
 
 import pandas as pd
+
+from ablate.runs import RunFolderError, check_metrics, read_metrics
 
 SPLITS = ("None", "0.00125", "0.006", "0.012", "Gradient", "Stripes")
 METRICS = ("rmse", "pgp5", "pgp10")
@@ -42,10 +46,13 @@ def find_run_dirs(runs_dir: Path) -> list[Path]:
 def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.DataFrame:
     """Read a metrics/results CSV keeping split names and hashes as text."""
     text = {c: str for c in TEXT_COLUMNS if c in columns}
-    frame = pd.read_csv(path, dtype=text, keep_default_na=False, na_values=[""])
+    try:
+        frame = pd.read_csv(path, dtype=text, keep_default_na=False, na_values=[""])
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a results table ({str(exc).strip()})") from None
     missing = [c for c in columns if c not in frame.columns]
     if missing:
-        raise ValueError(f"{path.name} lacks columns {', '.join(missing)}")
+        raise ValueError(f"{path}: lacks columns {', '.join(missing)}")
     return frame
 
 
@@ -90,9 +97,9 @@ def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
     if status != "complete":
         return record, None
     try:
-        metrics = read_table(run_dir / "metrics.csv", ("split", "shape", *METRICS, "n_points"))
-    except (OSError, ValueError, pd.errors.ParserError) as exc:
-        record.update(status="malformed", error=f"complete but metrics.csv unusable: {exc}")
+        metrics = read_metrics(run_dir, summary)
+    except RunFolderError as exc:
+        record.update(status="malformed", error=f"complete but unusable: {exc}")
         return record, None
     config = {key: record[key] for key in CONFIG_COLUMNS}
     return record, metrics.assign(**config)[list(RESULT_COLUMNS)]
@@ -109,6 +116,48 @@ def load_runs(runs_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
             frames.append(metrics)
     results = pd.concat(frames, ignore_index=True) if frames else empty_results()
     return results, pd.DataFrame(records, columns=list(STATUS_COLUMNS))
+
+
+def read_results_csv(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per-shape results of intact runs, status of every run) of a results.csv a report wrote.
+
+    The file must end with a complete line (else it was truncated: ValueError, one line). A run
+    whose rows hold a non-number, or that lacks a test shape other runs of its benchmark and
+    budget have (or has it at another point count), is 'malformed' and left out.
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        raise ValueError(f"{path}: the last line is incomplete (the file was truncated); rebuild it from the run folders")
+    frame = read_table(path)
+    records, checked = {}, {}
+    for run_dir, rows in frame.groupby("run_dir", sort=False):
+        records[run_dir] = {**{c: rows[c].iloc[0] for c in CONFIG_COLUMNS}, "status": "complete", "error": None}
+        try:
+            checked[run_dir] = check_metrics(rows, str(path))
+        except RunFolderError as exc:
+            records[run_dir].update(status="malformed", error=str(exc))
+    # Runs of one benchmark and budget share their test shapes and point counts.
+    expected: dict[tuple, set] = {}
+    for run_dir, rows in checked.items():
+        expected.setdefault((rows["data"].iloc[0], rows["budget"].iloc[0]), set()).update(_points(rows))
+    good = []
+    for run_dir, rows in checked.items():
+        lacking = expected[(rows["data"].iloc[0], rows["budget"].iloc[0])] - _points(rows)
+        if lacking:
+            records[run_dir].update(status="malformed", error=(
+                f"{path}: run {run_dir} lacks {len(lacking)} of the test shapes (or point counts) that other "
+                "runs of its benchmark and budget have (truncated?)"))
+        else:
+            good.append(rows)
+    records = list(records.values())
+    results = pd.concat(good, ignore_index=True) if good else empty_results()
+    return results[list(RESULT_COLUMNS)], pd.DataFrame(records, columns=list(STATUS_COLUMNS))
+
+
+def _points(rows: pd.DataFrame) -> set[tuple]:
+    """The (split, shape, n_points) of a run's rows."""
+    return set(zip(rows["split"], rows["shape"], rows["n_points"]))
 
 
 def collect_runs(runs_dir: Path) -> pd.DataFrame:

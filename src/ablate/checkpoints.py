@@ -1,0 +1,65 @@
+"""``checkpoints/last.ckpt``: written during training, stamped with the run's identity, resumed
+only by the same identity.
+
+Lightning's ModelCheckpoint writes it (its local writes go to a temporary file that is renamed
+into place, so a killed process leaves the previous checkpoint intact) at the end of every
+epoch and, when ``every_n_train_steps`` is set, also every that many optimizer steps.
+A checkpoint taken inside an epoch resumes with that epoch's batch counters, but the epoch's
+patches are drawn again from its start, so such a resume is not bit-identical to an
+uninterrupted run; one taken at an epoch end is (tests/test_faults.py).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+from lightning.pytorch.callbacks import Callback, ModelCheckpoint
+
+from ablate.runs import RunFolderError
+
+LAST = Path("checkpoints") / "last.ckpt"
+IDENTITY_KEY = "ablate_identity"
+
+
+class IdentityStamp(Callback):
+    """Puts the run's identity hash into every checkpoint Lightning saves."""
+
+    def __init__(self, identity: str):
+        self.identity = identity
+
+    def on_save_checkpoint(self, trainer, pl_module, checkpoint: dict[str, Any]) -> None:
+        checkpoint[IDENTITY_KEY] = self.identity
+
+
+def checkpoint_callbacks(run_dir: Path, identity: str, every_n_train_steps: int | None) -> list[Callback]:
+    """The callbacks that keep ``run_dir/checkpoints/last.ckpt`` current and stamped."""
+    common = {"dirpath": str(Path(run_dir) / LAST.parent), "filename": LAST.stem, "save_top_k": 1,
+              "enable_version_counter": False}
+    callbacks: list[Callback] = [IdentityStamp(identity),
+                                 ModelCheckpoint(every_n_epochs=1, save_on_train_epoch_end=True, **common)]
+    if every_n_train_steps:
+        callbacks.append(ModelCheckpoint(every_n_train_steps=int(every_n_train_steps), **common))
+    return callbacks
+
+
+def resume_point(run_dir: Path, identity: str) -> tuple[Path, dict[str, int]] | None:
+    """(path, {"epoch", "step"}) of the run's last checkpoint if it belongs to ``identity``.
+
+    None when there is none. RunFolderError (one line, with the way out) when it is unreadable
+    or was written by another configuration.
+    """
+    path = Path(run_dir) / LAST
+    if not path.is_file():
+        return None
+    way_out = f"delete {path} to train this run from scratch, or pass force=true"
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+        stamp, epoch, step = checkpoint.get(IDENTITY_KEY), int(checkpoint["epoch"]), int(checkpoint["global_step"])
+    except Exception as err:  # noqa: BLE001 - any unreadable file is one message: torch raises many kinds
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise RunFolderError(f"{path}: unreadable checkpoint ({reason}); {way_out}") from None
+    if stamp != identity:
+        raise RunFolderError(f"{path}: written by another configuration (identity {stamp}, this run {identity}); {way_out}")
+    return path, {"epoch": epoch, "step": step}

@@ -1,0 +1,82 @@
+"""A run's identity: the resolved settings its computation reads, and their short hash.
+
+Two configs with the same identity give the same result, so they share one run folder; two
+configs that differ in anything a run reads get different hashes, so they never share one.
+What is left out: labels (``name``, ``budget.name``/``description``), the top-level aliases
+(``k``, ``neighbors``, ``points_per_patch``, ``jet_order``, ``update_neighbors``), which reach a
+run only through the component settings they are interpolated into (so ``k=50`` on the baseline,
+which selects nothing, changes nothing), how a run is shown or driven (progress bars, worker
+counts, checkpoint intervals, ``force``), and keys nobody reads (``+foo=1``).
+
+The hash is computed from the composed config alone, before anything is built: Hydra's run
+folder name calls it through the ``run_id`` resolver, and the runner records it (with its
+inputs) in ``summary.json`` and in every checkpoint.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+HASH_LENGTH = 10
+# Read by a learned run only: classic estimators are deterministic and are not trained.
+TRAINING = ("loss", "optimizer", "scheduler", "trainer")
+# Keys inside the sections above that change how a run is shown or driven, not its result.
+NOT_READ = {
+    "data": ("progress",),
+    "datamodule": ("num_workers",),
+    "trainer": ("log_every_n_steps", "enable_progress_bar", "enable_model_summary", "check_val_every_n_epoch"),
+}
+# datamodule keys that only the training reads.
+TRAINING_ONLY = {"datamodule": ("patches_per_shape", "batch_size", "seed", "val_patches_per_shape")}
+
+
+def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
+    """The resolved settings that determine a run's result (plain, JSON-ready).
+
+    Learned runs (``learned: true``): data, the five components, loss, optimizer, scheduler,
+    trainer, datamodule and seed. Classic runs: data, the components (the backbone only as
+    its target: there is no network, so its width is ignored) and the evaluation settings of
+    the datamodule.
+    """
+    from ablate.model.estimator import PARTS  # the component groups an estimator is built from
+
+    learned = _flag(cfg, "learned")
+    sections = ("data", *PARTS, "datamodule", *(TRAINING if learned else ()))
+    inputs: dict[str, Any] = {"learned": learned}
+    for section in sections:
+        if section not in cfg:
+            raise KeyError(f"the config has no '{section}' section (a run's identity reads it)")
+        value = OmegaConf.to_container(cfg[section], resolve=True)
+        drop = set(NOT_READ.get(section, ()))
+        if not learned:
+            drop |= set(TRAINING_ONLY.get(section, ()))
+        if isinstance(value, dict):
+            value = {k: v for k, v in value.items() if k not in drop}
+        inputs[section] = value
+    if not learned:
+        inputs["backbone"] = {"_target_": inputs["backbone"].get("_target_")}
+    else:
+        inputs["seed"] = cfg.seed
+    return inputs
+
+
+def identity_hash(inputs: dict[str, Any]) -> str:
+    """Short, stable hash of identity inputs."""
+    blob = json.dumps(inputs, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:HASH_LENGTH]
+
+
+def run_id(cfg: DictConfig) -> str:
+    """The identity hash of a composed config (what the ``run_id`` resolver returns)."""
+    return identity_hash(identity_inputs(cfg))
+
+
+def _flag(cfg: DictConfig, key: str) -> bool:
+    value = cfg.get(key)
+    if not isinstance(value, bool):
+        raise ValueError(f"{key}={value!r}: expected true or false")
+    return value

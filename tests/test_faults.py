@@ -1,0 +1,197 @@
+"""Fault injection: runs, predictions, benchmark builds and sweeps killed (SIGKILL) or corrupted
+at several points; the rerun must end complete and correct, or refuse with one clear line.
+
+A process is killed for real: from outside while it trains, or by itself at a chosen point
+(KILLER wraps one function of ablate so that its n-th call ends in SIGKILL, before or after it
+runs). Nothing in ablate knows about these tests.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from ablate import runs
+from ablate.checkpoints import LAST
+from ablate.data.benchmark import MARKER
+from support import REPO, build_procedural, run
+
+pytestmark = pytest.mark.slow
+
+KILLER = """
+import importlib, os, runpy, signal, sys
+target, count, when, entry, *args = sys.argv[1:]
+module_name, attribute = target.split(":")
+owner = importlib.import_module(module_name)
+*parents, name = attribute.split(".")
+for parent in parents:
+    owner = getattr(owner, parent)
+original, calls = getattr(owner, name), [0]
+
+def wrapped(*a, **k):
+    calls[0] += 1
+    if calls[0] == int(count) and when == "before":
+        os.kill(os.getpid(), signal.SIGKILL)
+    result = original(*a, **k)
+    if calls[0] == int(count) and when == "after":
+        os.kill(os.getpid(), signal.SIGKILL)
+    return result
+
+setattr(owner, name, wrapped)
+sys.argv = [entry, *args]
+runpy.run_module(entry, run_name="__main__", alter_sys=True)
+"""
+
+
+def command(*args: str, module: str = "ablate") -> list[str]:
+    return [sys.executable, "-m", module, *args]
+
+
+def killed_at(target: str, count: int, when: str, *args: str, module: str = "ablate") -> subprocess.CompletedProcess:
+    """Run ``python -m MODULE ARGS`` and SIGKILL it at the count-th call of ``target``."""
+    result = subprocess.run([sys.executable, "-c", KILLER, target, str(count), when, module, *args],
+                            cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
+    assert result.returncode == -signal.SIGKILL, result.stderr[-2000:]
+    return result
+
+
+def _env() -> dict:
+    return {**os.environ, "HYDRA_FULL_ERROR": "0"}
+
+
+def checkpoint_epoch(path: Path) -> int | None:
+    try:
+        return int(torch.load(path, map_location="cpu", weights_only=False)["epoch"])
+    except Exception:  # noqa: BLE001 - not there yet
+        return None
+
+
+def test_training_killed_in_epoch_2_resumes_to_the_same_result(small_data, tmp_path):
+    """SIGKILL from outside while epoch 2 trains; a second process meanwhile is turned away;
+    the same command again resumes from the last epoch's checkpoint and ends with exactly the
+    metrics of an uninterrupted run."""
+    config = ["budget=smoke", "trainer.max_epochs=5", "datamodule.patches_per_shape=40", *small_data]
+    folder = tmp_path / "killed"
+    args = [*config, f"hydra.run.dir={folder}"]
+    first = subprocess.Popen(command(*args), cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
+    try:
+        deadline = time.monotonic() + 240
+        while (checkpoint_epoch(folder / LAST) or -1) < 0:  # epoch 0 done: it is training
+            assert first.poll() is None and time.monotonic() < deadline, "training ended before it was killed"
+            time.sleep(0.05)
+        second = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=120, env=_env())
+        while (checkpoint_epoch(folder / LAST) or -1) < 1:  # epochs 0 and 1 done: in epoch 2 now
+            assert first.poll() is None and time.monotonic() < deadline, "training ended before it was killed"
+            time.sleep(0.05)
+        first.send_signal(signal.SIGKILL)
+    finally:
+        first.kill()
+        first.wait()
+    assert second.returncode == 2
+    refusal = second.stderr.strip().splitlines()[-1]
+    assert refusal.startswith(f"error: {folder} is in use by pid {first.pid} on {os.uname().nodename} since ")
+    assert refusal.endswith(": wait for it to finish, or give this run another folder (hydra.run.dir=...)")
+    killed_in = checkpoint_epoch(folder / LAST)
+    assert runs.read_summary(folder)["status"] == "running" and killed_in in (1, 2)
+    assert not (folder / runs.METRICS).exists()
+
+    again = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
+    assert again.returncode == 0, again.stderr[-2000:]
+    log = (folder / "__main__.log").read_text()
+    assert f"resuming {folder} from checkpoints/last.ckpt (saved in epoch {killed_in} at step" in log
+    assert log.count("resuming") == 1 and "is in use by" not in log  # the turned-away process wrote nothing
+    assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == ["last.ckpt"]
+
+    reference = run(config, tmp_path / "uninterrupted")
+    assert runs.read_summary(folder)["config_hash"] == reference["config_hash"]
+    assert (folder / runs.METRICS).read_bytes() == (tmp_path / "uninterrupted" / runs.METRICS).read_bytes()
+
+
+def test_a_kill_while_a_checkpoint_is_written_keeps_the_previous_one(small_data, tmp_path):
+    config = ["budget=smoke", "trainer.max_epochs=3", *small_data]
+    folder = tmp_path / "run"
+    # Lightning writes last.ckpt through a temporary file that is renamed in place on commit.
+    killed_at("fsspec.implementations.local:LocalFileOpener.commit", 2, "before", *config, f"hydra.run.dir={folder}")
+    assert checkpoint_epoch(folder / LAST) == 0  # the second save never landed; the first is intact
+    summary = run(config, folder)
+    assert summary["status"] == "complete"
+    reference = run(config, tmp_path / "reference")
+    assert (folder / runs.METRICS).read_bytes() == (tmp_path / "reference" / runs.METRICS).read_bytes()
+
+
+def test_a_corrupt_checkpoint_is_one_line_with_the_way_out(small_data, tmp_path):
+    config = ["budget=smoke", "trainer.max_epochs=3", *small_data]
+    folder = tmp_path / "run"
+    killed_at("ablate.experiment:NormalEstimationModule.on_train_epoch_end", 2, "after", *config,
+              f"hydra.run.dir={folder}")
+    last = folder / LAST
+    last.write_bytes(last.read_bytes()[:1000])
+    with pytest.raises(runs.RunFolderError) as error:
+        run(config, folder)
+    assert str(error.value).startswith(f"{last}: unreadable checkpoint (")
+    assert str(error.value).endswith(f"delete {last} to train this run from scratch, or pass force=true")
+    assert "\n" not in str(error.value)
+    assert run([*config, "force=true"], folder)["status"] == "complete"
+
+
+@pytest.mark.parametrize(("target", "count", "when"), [
+    ("ablate.experiment:write_normals", 1, "before"),  # predicted, nothing written
+    ("ablate.experiment:write_table", 7, "after"),  # some normals files written
+    ("ablate.runs:RunFolder.write_metrics", 1, "after"),  # metrics.csv written, summary not yet complete
+])
+def test_prediction_killed_at_any_point_reruns_to_the_same_result(small_data, tmp_path, target, count, when):
+    config = ["+experiment=jet", "neighbors=18", "budget=smoke", *small_data]
+    folder = tmp_path / "run"
+    killed_at(target, count, when, *config, f"hydra.run.dir={folder}")
+    assert runs.read_summary(folder)["status"] == "running"
+    assert not runs.is_complete(folder, runs.read_summary(folder)["config_hash"])
+    assert run(config, folder)["status"] == "complete"
+    run(config, tmp_path / "reference")
+    for name in (runs.METRICS, "normals/sphere_analytic.normals"):
+        assert (folder / name).read_bytes() == (tmp_path / "reference" / name).read_bytes()
+
+
+def test_a_benchmark_build_killed_mid_way_resumes_to_the_same_bytes(tmp_path):
+    params = ["data=procedural", "data.n_points=1500", "data.n_eval=40", "data.progress=false"]
+    folder = tmp_path / "killed"
+    # The 8th file written: the third cloud's .xyz and .normals are there, its .pidx is not.
+    killed_at("ablate.data.pcpnet:write_table", 8, "after", *params, f"data.root={folder}", module="ablate.build")
+    assert not (folder / MARKER).exists() and (folder / "box_noise_white_5.00e-02.normals").exists()
+    assert not (folder / "box_noise_white_5.00e-02.pidx").exists()
+    assert build_procedural(*params[1:3], f"data.root={folder}") == folder
+    build_procedural(*params[1:3], f"data.root={tmp_path / 'clean'}")
+    files = sorted(p.name for p in folder.iterdir())
+    assert files == sorted(p.name for p in (tmp_path / "clean").iterdir())
+    assert all((folder / n).read_bytes() == (tmp_path / "clean" / n).read_bytes() for n in files if n != MARKER)
+
+
+def test_a_sweep_killed_after_its_first_run_finishes_on_the_rerun(small_data, tmp_path):
+    sweep = tmp_path / "runs"
+    args = ["-m", "+experiment=jet", "neighbors=18,24,30", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}"]
+    killed_at("ablate.experiment:run_experiment", 2, "before", *args)
+    done = {p.parent: p.parent.joinpath(runs.METRICS).stat().st_mtime_ns for p in sweep.rglob(runs.SUMMARY)}
+    assert len(done) == 1
+    again = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
+    assert again.returncode == 0, again.stderr[-2000:]
+    summaries = {p.parent: runs.read_summary(p.parent) for p in sweep.rglob(runs.SUMMARY)}
+    assert len(summaries) == 3 and all(s["status"] == "complete" for s in summaries.values())
+    (first, mtime), = done.items()
+    assert first.joinpath(runs.METRICS).stat().st_mtime_ns == mtime  # skipped, not run again
+
+
+def test_a_truncated_result_is_evaluated_again_on_the_rerun(small_data, tmp_path):
+    config = ["+experiment=pca", "budget=smoke", *small_data]
+    summary = run(config, tmp_path)
+    metrics = tmp_path / runs.METRICS
+    good = metrics.read_bytes()
+    metrics.write_bytes(good[:300])
+    assert run(config, tmp_path)["config_hash"] == summary["config_hash"]  # not skipped: evaluated again
+    assert metrics.read_bytes() == good
+    assert run(config, tmp_path) is None  # complete again: skipped

@@ -1,0 +1,81 @@
+"""A run's identity (ablate/identity.py): what changes a result changes the hash, nothing else does."""
+
+from __future__ import annotations
+
+import pytest
+from omegaconf import OmegaConf
+
+from ablate.identity import identity_hash, identity_inputs, run_id
+from support import compose_run, compose_with_hydra
+
+
+def folder(overrides: list[str]) -> str:
+    """The run folder `python -m ablate OVERRIDES` would use, as Hydra resolves it."""
+    return OmegaConf.select(compose_with_hydra(overrides), "hydra.run.dir")
+
+
+def identity(overrides: list[str]) -> str:
+    return run_id(compose_run(overrides)[0])
+
+
+LEARNED = ["+experiment=topk", "k=50", "budget=smoke"]
+
+
+@pytest.mark.parametrize("same", [
+    ["data.progress=false"],
+    ["datamodule.num_workers=2"],
+    ["budget.description=edited"],
+    ["neighbors=30"],  # read by classic runs only
+    ["+foo=1"],
+    ["checkpoint.every_n_train_steps=5"],
+    ["trainer.log_every_n_steps=3", "+trainer.enable_progress_bar=false"],
+    ["force=true"],
+])
+def test_settings_that_change_nothing_keep_the_identity(same):
+    assert identity([*LEARNED, *same]) == identity(LEARNED)
+    assert folder([*LEARNED, *same]) == folder(LEARNED)
+
+
+def test_k_on_the_baseline_selects_nothing_and_keeps_the_identity():
+    assert identity(["budget=smoke", "k=50"]) == identity(["budget=smoke"])
+    assert folder(["budget=smoke", "k=50"]) == folder(["budget=smoke"])
+
+
+@pytest.mark.parametrize("other", [
+    ["optimizer.lr=0.5"],
+    ["backbone.width=0.5"],
+    ["weighting=uniform"],
+    ["loss.consistency=0.5"],
+    ["data.n_points=5000"],
+    ["seed=1"],
+    ["k=30"],
+    ["trainer.max_epochs=3"],
+    ["datamodule.eval_points=8"],
+    ["+trainer.precision=bf16-mixed"],
+])
+def test_settings_a_run_reads_change_the_identity_and_the_folder(other):
+    assert identity([*LEARNED, *other]) != identity(LEARNED)
+    assert folder([*LEARNED, *other]) != folder(LEARNED)
+
+
+def test_classic_runs_do_not_depend_on_training_settings():
+    pca = ["+experiment=pca", "budget=smoke"]
+    for same in (["seed=1"], ["optimizer.lr=0.5"], ["backbone.width=0.5"], ["datamodule.batch_size=8"],
+                 ["trainer.max_epochs=9"]):
+        assert identity([*pca, *same]) == identity(pca), same
+    assert identity([*pca, "neighbors=30"]) != identity(pca)
+    assert identity([*pca, "datamodule.eval_points=8"]) != identity(pca)
+
+
+def test_the_folder_name_is_readable_then_the_hash():
+    cfg, _ = compose_run(LEARNED)
+    assert folder(LEARNED) == f"runs/procedural/smoke/topk/r256-k50-o3-s0-{run_id(cfg)}"
+    assert folder(["+experiment=pca", "neighbors=18"]).rsplit("/", 1)[1].startswith("n18-")
+
+
+def test_inputs_are_plain_and_hash_stably():
+    cfg, _ = compose_run(LEARNED)
+    inputs = identity_inputs(cfg)
+    assert inputs["selection"] == {"_target_": "ablate.model.selection.TopKSelection", "k": 50}
+    assert "progress" not in inputs["data"] and "num_workers" not in inputs["datamodule"]
+    assert identity_hash(inputs) == identity_hash(OmegaConf.to_container(OmegaConf.create(inputs)))
