@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
+from pathlib import Path
 
 import lightning as L
 import numpy as np
@@ -12,6 +14,7 @@ import pytest
 
 from ablate import runs
 from ablate.config import ConfigError
+from ablate.data.pcpnet import PCPNetFormatError
 from ablate.runs import RunFolderError
 from support import run
 
@@ -114,3 +117,41 @@ def test_same_seed_gives_the_same_run_within_one_process(small_data, tmp_path):
     again = run(cfg, tmp_path / "b")
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "a" / runs.METRICS), pd.read_csv(tmp_path / "b" / runs.METRICS))
     assert first["average"] == again["average"]
+
+
+def test_a_training_that_takes_no_step_is_refused(small_data, tmp_path):
+    # 24 training clouds x 1 patch < one batch of 32: the network would stay untrained.
+    with pytest.raises(ConfigError, match=re.escape(
+            "the training set yields no full batch: 24 training clouds x datamodule.patches_per_shape=1 patches "
+            "< datamodule.batch_size=32")):
+        run(["budget=smoke", "datamodule.patches_per_shape=1", "datamodule.batch_size=32", *small_data], tmp_path / "a")
+    assert runs.read_summary(tmp_path / "a")["status"] == "failed"
+    with pytest.raises(RuntimeError, match="training took no optimizer step"):
+        run(["budget=smoke", "+trainer.limit_train_batches=0", *small_data], tmp_path / "b")
+    assert runs.read_summary(tmp_path / "b")["status"] == "failed"
+
+
+def test_a_hostile_shape_list_is_refused_and_nothing_is_written_outside(small_data, tmp_path):
+    root = tmp_path / "bench"
+    shutil.copytree(next(o.split("=", 1)[1] for o in small_data if o.startswith("data.root=")), root)
+    with open(root / "testset_no_noise.txt", "a") as f:
+        f.write("../victim/sphere_analytic\n")
+    (tmp_path / "victim").mkdir()
+    before = sorted(p for p in tmp_path.rglob("*"))
+    with pytest.raises(PCPNetFormatError, match=r"testset_no_noise.txt line \d+: '../victim/sphere_analytic' is not a plain shape name"):
+        run(["+experiment=pca", "data=pcpnet", f"data.root={root}"], tmp_path / "run")
+    assert [p for p in sorted(tmp_path.rglob("*")) if not p.is_relative_to(tmp_path / "run")] == before
+
+
+def test_checkpoints_inside_long_epochs_when_asked(small_data, tmp_path, monkeypatch):
+    saved = []
+    original = L.Trainer.save_checkpoint
+
+    def recording(self, filepath, *args, **kwargs):
+        saved.append((Path(filepath).name, self.global_step))
+        return original(self, filepath, *args, **kwargs)
+
+    monkeypatch.setattr(L.Trainer, "save_checkpoint", recording)
+    # 24 training clouds x 8 patches / batch 16 = 12 steps per epoch.
+    run(["budget=smoke", "trainer.max_epochs=1", "checkpoint.every_n_train_steps=5", *small_data], tmp_path)
+    assert saved == [("last.ckpt", 5), ("last.ckpt", 10), ("last.ckpt", 12)]

@@ -2,13 +2,15 @@
 at several points; the rerun must end complete and correct, or refuse with one clear line.
 
 A process is killed for real: from outside while it trains, or by itself at a chosen point
-(KILLER wraps one function of ablate so that its n-th call ends in SIGKILL, before or after it
-runs). Nothing in ablate knows about these tests.
+(DRIVER wraps one function so that its n-th call ends in SIGKILL, before or after it runs, or so
+that every call first sleeps, which stretches a training in time without changing it). Nothing
+in ablate knows about these tests.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -25,8 +27,8 @@ from support import REPO, build_procedural, run
 
 pytestmark = pytest.mark.slow
 
-KILLER = """
-import importlib, os, runpy, signal, sys
+DRIVER = """
+import importlib, os, runpy, signal, sys, time
 target, count, when, entry, *args = sys.argv[1:]
 module_name, attribute = target.split(":")
 owner = importlib.import_module(module_name)
@@ -37,10 +39,12 @@ original, calls = getattr(owner, name), [0]
 
 def wrapped(*a, **k):
     calls[0] += 1
-    if calls[0] == int(count) and when == "before":
+    if when == "slow":
+        time.sleep(float(count))
+    if when == "before" and calls[0] == int(count):
         os.kill(os.getpid(), signal.SIGKILL)
     result = original(*a, **k)
-    if calls[0] == int(count) and when == "after":
+    if when == "after" and calls[0] == int(count):
         os.kill(os.getpid(), signal.SIGKILL)
     return result
 
@@ -56,10 +60,15 @@ def command(*args: str, module: str = "ablate") -> list[str]:
 
 def killed_at(target: str, count: int, when: str, *args: str, module: str = "ablate") -> subprocess.CompletedProcess:
     """Run ``python -m MODULE ARGS`` and SIGKILL it at the count-th call of ``target``."""
-    result = subprocess.run([sys.executable, "-c", KILLER, target, str(count), when, module, *args],
+    result = subprocess.run(driven(target, count, when, module, *args),
                             cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
     assert result.returncode == -signal.SIGKILL, result.stderr[-2000:]
     return result
+
+
+def driven(target: str, count: float, when: str, module: str, *args: str) -> list[str]:
+    """The command line of ``python -m MODULE ARGS`` under DRIVER."""
+    return [sys.executable, "-c", DRIVER, target, str(count), when, module, *args]
 
 
 def _env() -> dict:
@@ -73,33 +82,36 @@ def checkpoint_epoch(path: Path) -> int | None:
         return None
 
 
-def test_training_killed_in_epoch_2_resumes_to_the_same_result(small_data, tmp_path):
-    """SIGKILL from outside while epoch 2 trains; a second process meanwhile is turned away;
-    the same command again resumes from the last epoch's checkpoint and ends with exactly the
-    metrics of an uninterrupted run."""
-    config = ["budget=smoke", "trainer.max_epochs=5", "datamodule.patches_per_shape=40", *small_data]
+def test_training_killed_in_epoch_2_resumes_to_the_same_result(tiny_data, tmp_path):
+    """SIGKILL from outside while epoch 2 or later trains; a second process meanwhile is turned
+    away; the same command again resumes from the last epoch's checkpoint and ends with exactly
+    the metrics of an uninterrupted run."""
+    config = ["budget=smoke", "trainer.max_epochs=8", "datamodule.patches_per_shape=16", *tiny_data]
     folder = tmp_path / "killed"
     args = [*config, f"hydra.run.dir={folder}"]
-    first = subprocess.Popen(command(*args), cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
+    # Each training step of the first process sleeps 0.15 s first: its epochs last seconds.
+    first = subprocess.Popen(driven("ablate.lit:NormalEstimationModule.training_step", 0.15, "slow", "ablate", *args),
+                             cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
     try:
         deadline = time.monotonic() + 240
-        while (checkpoint_epoch(folder / LAST) or -1) < 0:  # epoch 0 done: it is training
-            assert first.poll() is None and time.monotonic() < deadline, "training ended before it was killed"
+        while not (folder / runs.OWNER).exists():  # the first process holds the folder
+            assert first.poll() is None and time.monotonic() < deadline, "the first run ended early"
             time.sleep(0.05)
         second = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=120, env=_env())
-        while (checkpoint_epoch(folder / LAST) or -1) < 1:  # epochs 0 and 1 done: in epoch 2 now
+        while (checkpoint_epoch(folder / LAST) or -1) < 1:  # epochs 0 and 1 done: in epoch 2 or later
             assert first.poll() is None and time.monotonic() < deadline, "training ended before it was killed"
             time.sleep(0.05)
+        assert first.poll() is None, "training ended before it was killed"
         first.send_signal(signal.SIGKILL)
     finally:
         first.kill()
         first.wait()
-    assert second.returncode == 2
+    assert second.returncode == 2, second.stderr[-2000:]
     refusal = second.stderr.strip().splitlines()[-1]
     assert refusal.startswith(f"error: {folder} is in use by pid {first.pid} on {os.uname().nodename} since ")
     assert refusal.endswith(": wait for it to finish, or give this run another folder (hydra.run.dir=...)")
     killed_in = checkpoint_epoch(folder / LAST)
-    assert runs.read_summary(folder)["status"] == "running" and killed_in in (1, 2)
+    assert runs.read_summary(folder)["status"] == "running" and 1 <= killed_in <= 6  # of epochs 0..7: mid-training
     assert not (folder / runs.METRICS).exists()
 
     again = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
@@ -114,31 +126,27 @@ def test_training_killed_in_epoch_2_resumes_to_the_same_result(small_data, tmp_p
     assert (folder / runs.METRICS).read_bytes() == (tmp_path / "uninterrupted" / runs.METRICS).read_bytes()
 
 
-def test_a_kill_while_a_checkpoint_is_written_keeps_the_previous_one(small_data, tmp_path):
-    config = ["budget=smoke", "trainer.max_epochs=3", *small_data]
+def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_path):
+    """Killed inside the second checkpoint write: the first checkpoint is intact and the rerun ends
+    correct. The same folder with that checkpoint truncated: one line naming it and the way out."""
+    config = ["budget=smoke", "trainer.max_epochs=3", *tiny_data]
     folder = tmp_path / "run"
     # Lightning writes last.ckpt through a temporary file that is renamed in place on commit.
     killed_at("fsspec.implementations.local:LocalFileOpener.commit", 2, "before", *config, f"hydra.run.dir={folder}")
     assert checkpoint_epoch(folder / LAST) == 0  # the second save never landed; the first is intact
-    summary = run(config, folder)
-    assert summary["status"] == "complete"
-    reference = run(config, tmp_path / "reference")
-    assert (folder / runs.METRICS).read_bytes() == (tmp_path / "reference" / runs.METRICS).read_bytes()
-
-
-def test_a_corrupt_checkpoint_is_one_line_with_the_way_out(small_data, tmp_path):
-    config = ["budget=smoke", "trainer.max_epochs=3", *small_data]
-    folder = tmp_path / "run"
-    killed_at("ablate.experiment:NormalEstimationModule.on_train_epoch_end", 2, "after", *config,
-              f"hydra.run.dir={folder}")
-    last = folder / LAST
+    corrupt = tmp_path / "corrupt"
+    shutil.copytree(folder, corrupt)
+    last = corrupt / LAST
     last.write_bytes(last.read_bytes()[:1000])
     with pytest.raises(runs.RunFolderError) as error:
-        run(config, folder)
+        run(config, corrupt)
     assert str(error.value).startswith(f"{last}: unreadable checkpoint (")
     assert str(error.value).endswith(f"delete {last} to train this run from scratch, or pass force=true")
     assert "\n" not in str(error.value)
-    assert run([*config, "force=true"], folder)["status"] == "complete"
+
+    assert run(config, folder)["status"] == "complete"
+    assert run([*config, "force=true"], corrupt)["status"] == "complete"  # trained from scratch
+    assert (folder / runs.METRICS).read_bytes() == (corrupt / runs.METRICS).read_bytes()
 
 
 @pytest.mark.parametrize(("target", "count", "when"), [
@@ -146,8 +154,8 @@ def test_a_corrupt_checkpoint_is_one_line_with_the_way_out(small_data, tmp_path)
     ("ablate.experiment:write_table", 7, "after"),  # some normals files written
     ("ablate.runs:RunFolder.write_metrics", 1, "after"),  # metrics.csv written, summary not yet complete
 ])
-def test_prediction_killed_at_any_point_reruns_to_the_same_result(small_data, tmp_path, target, count, when):
-    config = ["+experiment=jet", "neighbors=18", "budget=smoke", *small_data]
+def test_prediction_killed_at_any_point_reruns_to_the_same_result(tiny_data, tmp_path, target, count, when):
+    config = ["+experiment=jet", "neighbors=18", "budget=smoke", *tiny_data]
     folder = tmp_path / "run"
     killed_at(target, count, when, *config, f"hydra.run.dir={folder}")
     assert runs.read_summary(folder)["status"] == "running"
@@ -172,9 +180,9 @@ def test_a_benchmark_build_killed_mid_way_resumes_to_the_same_bytes(tmp_path):
     assert all((folder / n).read_bytes() == (tmp_path / "clean" / n).read_bytes() for n in files if n != MARKER)
 
 
-def test_a_sweep_killed_after_its_first_run_finishes_on_the_rerun(small_data, tmp_path):
+def test_a_sweep_killed_after_its_first_run_finishes_on_the_rerun(tiny_data, tmp_path):
     sweep = tmp_path / "runs"
-    args = ["-m", "+experiment=jet", "neighbors=18,24,30", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}"]
+    args = ["-m", "+experiment=jet", "neighbors=18,24,30", "budget=smoke", *tiny_data, f"hydra.sweep.dir={sweep}"]
     killed_at("ablate.experiment:run_experiment", 2, "before", *args)
     done = {p.parent: p.parent.joinpath(runs.METRICS).stat().st_mtime_ns for p in sweep.rglob(runs.SUMMARY)}
     assert len(done) == 1

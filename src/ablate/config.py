@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.identity import run_id
-
 
 class ConfigError(ValueError):
     """A setting that cannot work; the message says what is wrong and what is allowed."""
@@ -17,7 +15,13 @@ def register_resolvers() -> None:
     # csv: a list override such as seeds=[0,1,2] becomes the sweep values "0,1,2".
     OmegaConf.register_new_resolver("csv", lambda xs: ",".join(str(x) for x in xs), replace=True)
     # run_id: the identity hash of the whole config, for the run folder's name (ablate/identity.py).
-    OmegaConf.register_new_resolver("run_id", lambda *, _root_: run_id(_root_), replace=True)
+    OmegaConf.register_new_resolver("run_id", _run_id, replace=True)
+
+
+def _run_id(*, _root_: DictConfig) -> str:
+    from ablate.identity import run_id  # identity reads ConfigError from here
+
+    return run_id(_root_)
 
 
 def integer(cfg: DictConfig, key: str, minimum: int | None = None, hint: str = "") -> int:
@@ -37,8 +41,6 @@ def validate(cfg: DictConfig) -> None:
     The keys a user sets are checked before the values derived from them, so an error names
     what was typed (``neighbors=-5``, not the ``points_per_patch=-4`` computed from it).
     """
-    if not isinstance(cfg.get("learned"), bool):
-        raise ConfigError(f"learned={cfg.get('learned')!r}: expected true (a trained network) or false (a classic fit)")
     order = integer(cfg, "jet_order", hint=" (the jet order: 1, 2, 3 or 4)")
     if not 1 <= order <= 4:
         raise ConfigError(f"jet_order={order}: the jet order must be 1, 2, 3 or 4")

@@ -46,7 +46,7 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
             log.info("%s is complete (config %s); pass force=true to run it again", run_dir, identity)
             return None
         if cfg.get("force"):
-            log.info("force=true: running %s from scratch (its earlier results were removed)", run_dir)
+            log.info("force=true: running %s from scratch (earlier results of this config removed)", run_dir)
         for name, text in (launch_files or {}).items():
             atomic_write_text(run_dir / ".hydra" / name, text)
         summary = {

@@ -21,6 +21,8 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from ablate.config import ConfigError
+
 HASH_LENGTH = 10
 # Read by a learned run only: classic estimators are deterministic and are not trained.
 TRAINING = ("loss", "optimizer", "scheduler", "trainer")
@@ -49,7 +51,7 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
     inputs: dict[str, Any] = {"learned": learned}
     for section in sections:
         if section not in cfg:
-            raise KeyError(f"the config has no '{section}' section (a run's identity reads it)")
+            raise ConfigError(f"the config has no '{section}' section (a run's identity reads it)")
         value = OmegaConf.to_container(cfg[section], resolve=True)
         drop = set(NOT_READ.get(section, ()))
         if not learned:
@@ -78,5 +80,5 @@ def run_id(cfg: DictConfig) -> str:
 def _flag(cfg: DictConfig, key: str) -> bool:
     value = cfg.get(key)
     if not isinstance(value, bool):
-        raise ValueError(f"{key}={value!r}: expected true or false")
+        raise ConfigError(f"{key}={value!r}: expected true (a trained network) or false (a classic fit)")
     return value

@@ -21,7 +21,8 @@ SHAPES = ("a", "b")
 
 def write_run(root: Path, rel: str, experiment: str, settings: dict, seed: int, level: float,
               pgp: float = 0.5, status: str = "complete", error: str | None = None,
-              data: str = "meshes", budget: str = "cpu", spread: float = 0.1) -> Path:
+              data: str = "meshes", budget: str = "cpu", spread: float = 0.1,
+              splits: tuple[str, ...] = SPLITS) -> Path:
     """Write one run folder; every split's mean RMSE is ``level``, every PGP is ``pgp``."""
     run = root / rel
     run.mkdir(parents=True)
@@ -39,7 +40,7 @@ def write_run(root: Path, rel: str, experiment: str, settings: dict, seed: int, 
         rows = [{"split": split, "shape": f"{shape}_{split}",
                  "rmse": level + sign * spread * (i + 1), "pgp5": pgp, "pgp10": pgp,
                  "n_points": 100}
-                for i, split in enumerate(SPLITS)
+                for i, split in enumerate(splits)
                 for shape, sign in zip(SHAPES, (1, -1))]
         summary["metrics"] = RunFolder(run).write_metrics(pd.DataFrame(rows))
     (run / "summary.json").write_text(json.dumps(summary))

@@ -293,6 +293,11 @@ def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], seeds: 
             lines.append(f"{column.label}: no complete run ({_selector(column)})")
         elif absent:
             lines.append(f"{column.label}: seed(s) {', '.join(map(str, absent))} missing")
+        rows = column_rows[column.label]
+        for run_dir, run in rows.groupby("run_dir"):
+            splits = [s for s in SPLITS if s not in set(run["split"])]
+            if splits:
+                lines.append(f"{column.label}: run {run_dir} has no results for split(s) {', '.join(splits)}")
         if ignored[column.label]:
             lines.append(f"{column.label}: several runs per seed, kept the latest, ignored "
                          + ", ".join(ignored[column.label]))

@@ -1,0 +1,84 @@
+"""The report never prints a number from a truncated, edited or partial result: it flags the run
+and names the file; a truncated results.csv is refused or its partial run flagged."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from ablate.report import build_report
+from ablate.report.__main__ import main
+from ablate.report.collect import SPLITS, collect_status
+
+from runfolders import write_run
+
+COLUMN = "256 baseline"
+
+
+def two_seeds(root):
+    for seed in (0, 1):
+        write_run(root, f"meshes/cpu/baseline/r256-s{seed}", "baseline", {}, seed, 10.0 + seed)
+    return root / "meshes/cpu/baseline/r256-s1"
+
+
+def table3_cell(out, row="Average", metric="rmse"):
+    cells = pd.read_csv(out / "table3.csv", keep_default_na=False, na_values=[""])
+    cell = cells[(cells["column"] == COLUMN) & (cells["row"] == row) & (cells["metric"] == metric)]
+    return cell.iloc[0]
+
+
+@pytest.mark.parametrize("corrupt", [
+    lambda m: m.write_bytes(m.read_bytes()[:200]),  # truncated
+    lambda m: m.write_text(m.read_text().replace("10.9", "abc", 1)),  # a non-number
+    lambda m: m.write_text("".join(line for line in m.read_text().splitlines(True) if not line.startswith("Stripes,"))),
+])
+def test_a_corrupted_metrics_file_is_flagged_and_not_averaged(tmp_path, capsys, corrupt):
+    bad = two_seeds(tmp_path)
+    corrupt(bad / "metrics.csv")
+    status = collect_status(tmp_path).set_index("run_dir")
+    error = status.loc["meshes/cpu/baseline/r256-s1", "error"]
+    assert status.loc["meshes/cpu/baseline/r256-s1", "status"] == "malformed"
+    assert f"{bad / 'metrics.csv'}: not the file the run wrote" in error
+    assert main(["--runs", str(tmp_path), "--out", str(tmp_path / "out")]) == 1
+    printed = capsys.readouterr()
+    assert "meshes/cpu/baseline/r256-s1: malformed" in printed.out and "1 run(s) left out" in printed.err
+    cell = table3_cell(tmp_path / "out")
+    assert cell["n_seeds"] == 1 and cell["mean"] == pytest.approx(10.0)  # seed 0 only, and said so
+    assert f"{COLUMN}: seed(s) 1 missing" in (tmp_path / "out" / "README.md").read_text()
+
+
+def test_a_run_without_a_split_is_listed(tmp_path):
+    run = write_run(tmp_path, "meshes/cpu/baseline/r256-s0", "baseline", {}, 0, 10.0, splits=SPLITS[:5])
+    assert collect_status(tmp_path).loc[0, "status"] == "complete"
+    report = build_report(tmp_path, tmp_path / "out")
+    table3 = next(t for t in report.tables if t.spec.name == "table3")
+    assert f"{COLUMN}: run meshes/cpu/baseline/r256-s0 has no results for split(s) Stripes" in table3.missing
+    assert pd.isna(table3_cell(tmp_path / "out")["mean"])  # no Average from five splits
+    assert table3_cell(tmp_path / "out", row="None")["mean"] == pytest.approx(10.0)
+    assert run.exists()
+
+
+def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path, capsys):
+    two_seeds(tmp_path / "runs")
+    build_report(tmp_path / "runs", tmp_path / "out")
+    results = tmp_path / "out" / "results.csv"
+    lines = results.read_text().splitlines(True)
+
+    cut = tmp_path / "cut.csv"
+    cut.write_text("".join(lines)[:-7])  # inside the last line
+    with pytest.raises(SystemExit) as refused:
+        main(["--from-csv", str(cut), "--out", str(tmp_path / "a")])
+    assert str(refused.value.code) == (f"ablate.report: {cut}: the last line is incomplete (the file was "
+                                       "truncated); rebuild it from the run folders")
+
+    cut.write_text("".join(lines[:-3]))  # at a line boundary: the last run lost three shapes
+    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "b")]) == 1
+    printed = capsys.readouterr()
+    assert "meshes/cpu/baseline/r256-s1: malformed: " in printed.out and "lacks 3 of the test shapes" in printed.out
+    assert table3_cell(tmp_path / "b")["n_seeds"] == 1
+
+    bad = lines[:]
+    bad[5] = bad[5].replace(",100\n", ",many\n")
+    cut.write_text("".join(bad))
+    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "c")]) == 1
+    assert f"{cut} line 6: n_points='many' is not a valid number" in capsys.readouterr().out
