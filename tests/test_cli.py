@@ -32,6 +32,21 @@ def test_bad_jet_order_is_one_line_and_exit_2(tmp_path):
     assert runs.read_summary(tmp_path)["status"] == "failed"
 
 
+def test_a_setting_the_run_identity_cannot_read_is_one_line(tmp_path):
+    result = ablate("learned=maybe", f"hydra.run.dir={tmp_path}")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines()[-1] == (
+        "error: learned='maybe': expected true (a trained network) or false (a classic fit)")
+
+
+def test_lightning_lines_are_logged_once(small_data, tmp_path):
+    result = ablate("+experiment=pca", "budget=smoke", *small_data, f"hydra.run.dir={tmp_path}")
+    assert result.returncode == 0, result.stderr
+    lines = [line.split("] - ", 1)[-1] for line in (tmp_path / "__main__.log").read_text().splitlines()]
+    assert lines.count("GPU available: False, used: False") == 1
+    assert (result.stdout + result.stderr).count("GPU available: False") == 1
+
+
 def test_data_folder_without_split_lists(tmp_path):
     empty = tmp_path / "pcpnet"
     empty.mkdir()

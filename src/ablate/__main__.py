@@ -22,6 +22,11 @@ log = logging.getLogger("ablate")
 def main(cfg: DictConfig) -> None:
     from ablate.experiment import run_experiment  # heavy imports after Hydra parsed the command line
 
+    # The `lightning` package gives its logger a console handler of its own, and the logger also
+    # propagates to Hydra's handlers (console and the run's log file): each line would show twice.
+    lightning_log = logging.getLogger("lightning")
+    for handler in list(lightning_log.handlers):
+        lightning_log.removeHandler(handler)
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     # What Hydra writes to .hydra/ itself (hydra.output_subdir is null): written by the runner

@@ -21,7 +21,12 @@ def register_resolvers() -> None:
 def _run_id(*, _root_: DictConfig) -> str:
     from ablate.identity import run_id  # identity reads ConfigError from here
 
-    return run_id(_root_)
+    try:
+        return run_id(_root_)
+    except ConfigError:
+        # Raised here, Hydra would print a traceback; the runner computes the identity again and
+        # reports the same error in one line.
+        return "invalid"
 
 
 def integer(cfg: DictConfig, key: str, minimum: int | None = None, hint: str = "") -> int:
