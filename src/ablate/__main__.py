@@ -33,7 +33,7 @@ def main(cfg: DictConfig) -> None:
     # only once the folder is known to be this run's, so a refused run changes nothing in it.
     launch_files = {
         "config.yaml": OmegaConf.to_yaml(cfg),
-        "overrides.yaml": OmegaConf.to_yaml(OmegaConf.create(list(hydra_cfg.overrides.task))),
+        "overrides.yaml": OmegaConf.to_yaml(hydra_cfg.overrides.task),
         "hydra.yaml": OmegaConf.to_yaml(OmegaConf.create({"hydra": hydra_cfg})),
     }
     try:

@@ -20,6 +20,7 @@ import json
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from ablate.config import ConfigError
 
@@ -50,9 +51,13 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
     sections = ("data", *PARTS, "datamodule", *(TRAINING if learned else ()))
     inputs: dict[str, Any] = {"learned": learned}
     for section in sections:
-        if section not in cfg:
-            raise ConfigError(f"the config has no '{section}' section (a run's identity reads it)")
-        value = OmegaConf.to_container(cfg[section], resolve=True)
+        node = cfg.get(section)
+        if not OmegaConf.is_config(node):
+            raise ConfigError(f"{section}={node!r}: expected a config group (a run's identity reads it)")
+        try:
+            value = OmegaConf.to_container(node, resolve=True)
+        except OmegaConfBaseException as err:
+            raise ConfigError(f"{section}: {str(err).splitlines()[0]}") from None
         drop = set(NOT_READ.get(section, ()))
         if not learned:
             drop |= set(TRAINING_ONLY.get(section, ()))
