@@ -94,6 +94,10 @@ def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
         (["+experiment=topk", "k=300"], "k=300 is larger than points_per_patch=256"),
         (["+experiment=pca", "neighbors=-5"], "neighbors=-5: expected an integer >= 1"),
         (["datamodule.batch_size=1"], "datamodule.batch_size=1: expected an integer >= 2"),
+        (["backbone.width=-1"], "backbone.width=-1: expected a number > 0"),
+        (["seed=4294967296"], "seed=4294967296: expected an integer in [0, 2**32)"),
+        (["checkpoint.every_n_train_steps=abc"], "checkpoint.every_n_train_steps='abc': expected an integer >= 1 or null"),
+        (["optimizer.lr=-1"], "optimizer/scheduler settings: Invalid learning rate: -1 (check optimizer.* and scheduler.*)"),
     ],
 )
 def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):
@@ -101,12 +105,15 @@ def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):
         run(overrides, tmp_path)
     summary = runs.read_summary(tmp_path)  # recorded as failed, so a sweep's report lists it
     assert summary["status"] == "failed" and message in summary["error"]
-    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == [runs.ERROR, runs.SUMMARY]
+    written = {p.name for p in tmp_path.iterdir() if not p.name.startswith(".")}
+    assert {runs.ERROR, runs.SUMMARY} <= written <= {runs.ERROR, runs.SUMMARY, "resolved_config.yaml"}
 
 
 def test_neighbourhood_larger_than_the_cloud_is_refused(small_data, tmp_path):
     with pytest.raises(ConfigError, match=r"neighbors \+ 1 .* larger than the smallest cloud .* \(4000 points\)"):
         run(["+experiment=pca", "neighbors=5000", *small_data], tmp_path)
+    with pytest.raises(ConfigError, match=r"datamodule.eval_points=500 but a test shape of .* has only 100 .pidx points"):
+        run(["+experiment=pca", "datamodule.eval_points=500", *small_data], tmp_path / "b")
 
 
 def test_same_seed_gives_the_same_run_within_one_process(small_data, tmp_path):
@@ -155,3 +162,9 @@ def test_checkpoints_inside_long_epochs_when_asked(small_data, tmp_path, monkeyp
     # 24 training clouds x 8 patches / batch 16 = 12 steps per epoch.
     run(["budget=smoke", "trainer.max_epochs=1", "checkpoint.every_n_train_steps=5", *small_data], tmp_path)
     assert saved == [("last.ckpt", 5), ("last.ckpt", 10), ("last.ckpt", 12)]
+
+
+def test_a_diverging_training_stops_with_a_clear_error(tiny_data, tmp_path):
+    with pytest.raises(FloatingPointError, match=r"the training loss is nan at epoch \d+, step \d+: the training diverged"):
+        run(["budget=smoke", "optimizer.lr=1e30", *tiny_data], tmp_path)
+    assert runs.read_summary(tmp_path)["status"] == "failed"

@@ -12,9 +12,11 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -73,6 +75,18 @@ def driven(target: str, count: float, when: str, module: str, *args: str) -> lis
 
 def _env() -> dict:
     return {**os.environ, "HYDRA_FULL_ERROR": "0"}
+
+
+def flip_tensor_bytes(path: Path) -> str:
+    """Overwrite bytes in the middle of the largest tensor record of a torch checkpoint; its name."""
+    with zipfile.ZipFile(path) as archive:
+        record = max((i for i in archive.infolist() if "/data/" in i.filename), key=lambda i: i.file_size)
+    with open(path, "r+b") as f:
+        f.seek(record.header_offset + 26)
+        name_length, extra_length = struct.unpack("<HH", f.read(4))
+        f.seek(record.header_offset + 30 + name_length + extra_length + record.file_size // 2)
+        f.write(bytes(64))
+    return record.filename
 
 
 def checkpoint_epoch(path: Path) -> int | None:
@@ -143,6 +157,14 @@ def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_pa
     assert str(error.value).startswith(f"{last}: unreadable checkpoint (")
     assert str(error.value).endswith(f"delete {last} to train this run from scratch, or pass force=true")
     assert "\n" not in str(error.value)
+
+    # Damaged weight bytes inside an intact archive: torch.load would read them without a word.
+    damaged = tmp_path / "damaged"
+    shutil.copytree(folder, damaged)
+    record = flip_tensor_bytes(damaged / LAST)
+    with pytest.raises(runs.RunFolderError, match=rf"last.ckpt: corrupt checkpoint \({record} fails its CRC check\)"):
+        run(config, damaged)
+    assert runs.read_summary(damaged) == runs.read_summary(folder)  # refused before writing anything
 
     assert run(config, folder)["status"] == "complete"
     assert run([*config, "force=true"], corrupt)["status"] == "complete"  # trained from scratch

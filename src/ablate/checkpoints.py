@@ -11,6 +11,7 @@ uninterrupted run; one taken at an epoch end is (tests/test_faults.py).
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +55,15 @@ def resume_point(run_dir: Path, identity: str) -> tuple[Path, dict[str, int]] | 
     if not path.is_file():
         return None
     way_out = f"delete {path} to train this run from scratch, or pass force=true"
+    try:
+        # torch.save writes a zip archive with a CRC-32 per record, which torch.load does not
+        # check: damaged tensor bytes would load silently as other weights.
+        with zipfile.ZipFile(path) as archive:
+            damaged = archive.testzip()
+    except (zipfile.BadZipFile, OSError) as err:
+        raise RunFolderError(f"{path}: unreadable checkpoint ({err}); {way_out}") from None
+    if damaged is not None:
+        raise RunFolderError(f"{path}: corrupt checkpoint ({damaged} fails its CRC check); {way_out}")
     try:
         checkpoint = torch.load(path, map_location="cpu", weights_only=False)
         stamp, epoch, step = checkpoint.get(IDENTITY_KEY), int(checkpoint["epoch"]), int(checkpoint["global_step"])

@@ -56,8 +56,15 @@ def validate(cfg: DictConfig) -> None:
         k = integer(cfg, "k", 1, hint=f" (top-k keeps 1..points_per_patch={r} points)")
         if k > r:
             raise ConfigError(f"k={k} is larger than points_per_patch={r}: top-k keeps 1..{r} points")
+    every = OmegaConf.select(cfg, "checkpoint.every_n_train_steps")
+    if every is not None:
+        integer(cfg, "checkpoint.every_n_train_steps", 1, hint=" or null (checkpoints at epoch ends only)")
     if cfg.learned:
-        integer(cfg, "seed", 0)
+        if integer(cfg, "seed", 0) >= 2**32:
+            raise ConfigError(f"seed={cfg.seed}: expected an integer in [0, 2**32)")
+        width = OmegaConf.select(cfg, "backbone.width")
+        if isinstance(width, bool) or not isinstance(width, (int, float)) or not width > 0:
+            raise ConfigError(f"backbone.width={width!r}: expected a number > 0 (the scale of every hidden layer)")
         integer(cfg, "trainer.max_epochs", 1)
         integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
         integer(cfg, "datamodule.patches_per_shape", 1)

@@ -47,6 +47,8 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
             return None
         if cfg.get("force"):
             log.info("force=true: running %s from scratch (earlier results of this config removed)", run_dir)
+        # Checked before anything is written: a foreign or damaged checkpoint leaves the folder as it was.
+        resume = resume_point(run_dir, identity) if inputs["learned"] else None
         for name, text in (launch_files or {}).items():
             atomic_write_text(run_dir / ".hydra" / name, text)
         summary = {
@@ -68,19 +70,24 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
         try:
             validate(cfg)
             summary["settings"] = settings(cfg, summary["choices"])
-            return _train_and_evaluate(cfg, folder, summary)
+            return _train_and_evaluate(cfg, folder, summary, resume)
         except BaseException as error:
             folder.record_failure(summary, error)
             raise
 
 
-def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict) -> dict:
+def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, resume) -> dict:
     run_dir, identity = folder.path, summary["config_hash"]
     runs.atomic_write_text(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     # Seed before the network is built, so its initial weights depend on the seed alone and not
     # on what ran earlier in the process (a multirun runs its jobs one after another in one process).
     L.seed_everything(int(cfg.seed), workers=True, verbose=False)
     module = NormalEstimationModule.from_config(cfg)
+    if module.trainable:
+        try:  # built once here, so that a bad value is named before any data is read
+            module.configure_optimizers()
+        except Exception as err:  # noqa: BLE001 - torch raises many kinds for bad settings
+            raise ConfigError(f"optimizer/scheduler settings: {err} (check optimizer.* and scheduler.*)") from None
     if module.trainable != cfg.learned:
         raise ConfigError(
             f"learned={cfg.learned} but the estimator has {'' if module.trainable else 'no '}parameters to train: "
@@ -98,6 +105,13 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict) 
             f"points_per_patch={cfg.points_per_patch} (neighbors + 1 for classic runs) is larger than "
             f"the smallest cloud of {root} ({smallest} points)"
         )
+    eval_points = cfg.datamodule.eval_points
+    fewest = min(len(datamodule.cloud(name).pidx) for name in datamodule.test_names)
+    if eval_points is not None and eval_points > fewest:
+        raise ConfigError(
+            f"datamodule.eval_points={eval_points} but a test shape of {root} has only {fewest} .pidx points; "
+            "lower it, or set null to evaluate every .pidx point"
+        )
 
     trainer = hydra.utils.instantiate(
         cfg.trainer,
@@ -108,10 +122,17 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict) 
         enable_checkpointing=True,
     )
     if module.trainable:
-        train(trainer, module, datamodule, run_dir, identity)
+        train(trainer, module, datamodule, run_dir, resume)
 
     batches = trainer.predict(module, dataloaders=datamodule.test_dataloader())
     predicted = gather_predictions(batches, datamodule)
+    broken = {name: int((~np.isfinite(normals)).any(axis=1).sum()) for name, normals in predicted.items()}
+    if any(broken.values()):
+        first = next(name for name, count in broken.items() if count)
+        raise RuntimeError(
+            f"the estimator predicted non-finite normals for {sum(broken.values())} points (first in {first}): "
+            "its weights are broken (a diverged training or a damaged checkpoint)"
+        )
     truth = {name: datamodule.cloud(name).normals[datamodule.eval_indices(name)] for name in datamodule.test_names}
     per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
     expected = {name: len(datamodule.eval_indices(name)) for name in datamodule.test_names}
@@ -133,8 +154,9 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict) 
     return summary
 
 
-def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_dir: Path, identity: str) -> None:
-    """Fit, resuming from the run's own last checkpoint; refuses a training that takes no step."""
+def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_dir: Path,
+          resume: tuple[Path, dict] | None) -> None:
+    """Fit, from ``resume`` (checkpoints.resume_point) if given; refuses a training that takes no step."""
     batches = len(datamodule.train_dataloader())
     if batches == 0:
         raise ConfigError(
@@ -142,7 +164,6 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
             f"datamodule.patches_per_shape={datamodule.patches_per_shape} patches < "
             f"datamodule.batch_size={datamodule.batch_size}; lower the batch size or draw more patches"
         )
-    resume = resume_point(run_dir, identity)
     if resume is not None:
         log.info("resuming %s from %s (saved in epoch %d at step %d)", run_dir, resume[0].relative_to(run_dir),
                  resume[1]["epoch"], resume[1]["step"])

@@ -66,6 +66,12 @@ class NormalEstimationModule(L.LightningModule):
     def training_step(self, batch, batch_idx):
         out = self.estimator(batch["points"])
         losses = self.loss(out, batch["normal"])
+        if not torch.isfinite(losses["total"]):
+            # Stop here: the weights are about to become NaN, and every later number would be noise.
+            raise FloatingPointError(
+                f"the training loss is {losses['total'].item()} at epoch {self.current_epoch}, step "
+                f"{self.global_step}: the training diverged (lower optimizer.lr?)"
+            )
         batch_size = batch["points"].shape[0]
         self.log_dict({f"train/{k}": v for k, v in losses.items()}, batch_size=batch_size, prog_bar=False)
         self.log("train/loss", losses["total"], batch_size=batch_size, prog_bar=True)

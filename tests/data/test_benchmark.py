@@ -70,6 +70,9 @@ def test_ensure_benchmark_errors(tmp_path, tiny_benchmark, tiny_params):
         ensure_benchmark({"kind": "meshes", "root": str(tmp_path / "m"), "mesh_dir": str(tmp_path / "meshes"), "train": ["wolf"], "test": ["b"]})
     with pytest.raises(BenchmarkConfigError, match="not found"):
         ensure_benchmark({"kind": "pcpnet", "root": str(tmp_path / "none")})
+    for key, value in (("n_eval", 0), ("n_points", "abc"), ("seed", -1)):
+        with pytest.raises(BenchmarkConfigError, match=rf"^data.{key}={value!r}: expected an integer >= "):
+            ensure_benchmark({"kind": "procedural", "root": str(tmp_path / "p"), **{**tiny_params, key: value}})
     with pytest.raises(BenchmarkConfigError, match="other parameters"):
         ensure_benchmark({"kind": "procedural", "root": str(tiny_benchmark), **{**tiny_params, "n_points": 3000}})
     assert ensure_benchmark({"kind": "procedural", "root": str(tiny_benchmark), **tiny_params}) == tiny_benchmark

@@ -66,16 +66,20 @@ def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path,
 
     cut = tmp_path / "cut.csv"
     cut.write_text("".join(lines)[:-7])  # inside the last line
-    with pytest.raises(SystemExit) as refused:
-        main(["--from-csv", str(cut), "--out", str(tmp_path / "a")])
-    assert str(refused.value.code) == (f"ablate.report: {cut}: the last line is incomplete (the file was "
-                                       "truncated); rebuild it from the run folders")
+    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "a")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"ablate.report: {cut}: the last line is incomplete (the file was truncated); rebuild it from the run folders")
 
-    cut.write_text("".join(lines[:-3]))  # at a line boundary: the last run lost three shapes
-    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "b")]) == 1
-    printed = capsys.readouterr()
-    assert "meshes/cpu/baseline/r256-s1: malformed: " in printed.out and "lacks 3 of the test shapes" in printed.out
-    assert table3_cell(tmp_path / "b")["n_seeds"] == 1
+    for keep, runs_left in ((len(lines) - 3, 2), (9, 1)):  # at a line boundary, in the second run or the only one
+        cut.write_text("".join(lines[:keep]))
+        assert main(["--from-csv", str(cut), "--out", str(tmp_path / "b")]) == 1
+        printed = capsys.readouterr()
+        shortened = "meshes/cpu/baseline/r256-s1" if runs_left == 2 else "meshes/cpu/baseline/r256-s0"
+        assert f"{shortened}: malformed: " in printed.out and "but its run_shapes column says 12" in printed.out
+        if runs_left == 2:
+            assert table3_cell(tmp_path / "b")["n_seeds"] == 1
+        else:
+            assert table3_cell(tmp_path / "b", row="None")["n_seeds"] == 0  # nothing from the partial run
 
     bad = lines[:]
     bad[5] = bad[5].replace(",100\n", ",many\n")

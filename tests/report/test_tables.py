@@ -138,6 +138,6 @@ def test_cli(runs, tmp_path, capsys):
     assert main(["--from-csv", str(tmp_path / "cli" / "results.csv"), "--out", str(tmp_path / "again")]) == 0
     assert {p.name for p in (tmp_path / "cli").iterdir()} >= {
         "table1.tex", "table1.md", "table1.csv", "table3.tex", "results.csv", "README.md"}
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--runs", str(tmp_path / "nope")])
-    assert "does not exist" in str(exit_info.value.code)
+    capsys.readouterr()
+    assert main(["--runs", str(tmp_path / "nope")]) == 2
+    assert capsys.readouterr().err.strip() == f"ablate.report: {tmp_path / 'nope'} does not exist"

@@ -185,15 +185,22 @@ def _get(cfg: Any, key: str, default: Any = None) -> Any:
     return default if value is None else value
 
 
+def _count(cfg: Any, key: str, default: int, minimum: int = 1) -> int:
+    value = _get(cfg, key, default)
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise BenchmarkConfigError(f"data.{key}={value!r}: expected an integer >= {minimum}")
+    return value
+
+
 def _build_args(cfg: Any) -> dict[str, Any]:
     return {
         "train": list(_get(cfg, "train", [])),
         "test": list(_get(cfg, "test", [])),
         "analytic": list(_get(cfg, "analytic", [])),
         "validation": list(_get(cfg, "validation", [])),
-        "n_points": int(_get(cfg, "n_points", 100_000)),
-        "n_eval": int(_get(cfg, "n_eval", 5000)),
-        "seed": int(_get(cfg, "seed", 3627473)),
+        "n_points": _count(cfg, "n_points", 100_000),
+        "n_eval": _count(cfg, "n_eval", 5000),
+        "seed": _count(cfg, "seed", 3627473, minimum=0),
     }
 
 

@@ -29,20 +29,26 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Exit status: 0 all used runs intact, 1 runs left out as malformed (listed), 2 input refused."""
     args = parse_args(argv)
     source = args.from_csv if args.from_csv is not None else args.runs
     if not source.exists():
-        sys.exit(f"ablate.report: {source} does not exist")
+        return refuse(f"{source} does not exist")
     try:
         report = build_report(args.runs, args.out, args.data, args.budget, args.from_csv)
     except (OSError, ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv
-        sys.exit(f"ablate.report: {exc}")
+        return refuse(str(exc))
     print(report.summary())
     if report.malformed:
         print(f"ablate.report: {report.malformed} run(s) left out: their results failed the integrity "
               "checks (listed above); run them again", file=sys.stderr)
         return 1
     return 0
+
+
+def refuse(message: str) -> int:
+    print(f"ablate.report: {message}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

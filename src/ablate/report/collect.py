@@ -20,9 +20,11 @@ from ablate.runs import RunFolderError, check_metrics, read_metrics
 SPLITS = ("None", "0.00125", "0.006", "0.012", "Gradient", "Stripes")
 METRICS = ("rmse", "pgp5", "pgp10")
 SETTINGS = ("method", "points_per_patch", "k", "neighbors", "jet_order", "update", "selection")
+# run_shapes: the rows the run's metrics.csv holds (one per test shape), so that a results.csv
+# cut at a line boundary still shows which run lost rows.
 CONFIG_COLUMNS = (
     "run_dir", "experiment", *SETTINGS, "budget", "data", "builder_version", "data_seed",
-    "seed", "config_hash", "git_commit", "finished",
+    "seed", "config_hash", "git_commit", "finished", "run_shapes",
 )
 RESULT_COLUMNS = (*CONFIG_COLUMNS, "split", "shape", *METRICS, "n_points")
 STATUS_COLUMNS = (*CONFIG_COLUMNS, "status", "error")
@@ -60,6 +62,7 @@ def _config(summary: dict, run_dir: str) -> dict:
     """The configuration columns of one run, from its summary (absent keys become None)."""
     settings = summary.get("settings") or {}
     data = summary.get("data") or {}
+    metrics = summary.get("metrics")
     return {
         "run_dir": run_dir,
         "experiment": summary.get("experiment"),
@@ -72,6 +75,7 @@ def _config(summary: dict, run_dir: str) -> dict:
         "config_hash": summary.get("config_hash"),
         "git_commit": summary.get("git_commit"),
         "finished": summary.get("finished"),
+        "run_shapes": metrics.get("rows") if isinstance(metrics, dict) else None,
     }
 
 
@@ -122,8 +126,9 @@ def read_results_csv(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-shape results of intact runs, status of every run) of a results.csv a report wrote.
 
     The file must end with a complete line (else it was truncated: ValueError, one line). A run
-    whose rows hold a non-number, or that lacks a test shape other runs of its benchmark and
-    budget have (or has it at another point count), is 'malformed' and left out.
+    whose rows hold a non-number, whose row count differs from its ``run_shapes``, or that lacks
+    a test shape other runs of its benchmark and budget have (or has it at another point count),
+    is 'malformed' and left out.
     """
     path = Path(path)
     data = path.read_bytes()
@@ -144,7 +149,11 @@ def read_results_csv(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     good = []
     for run_dir, rows in checked.items():
         lacking = expected[(rows["data"].iloc[0], rows["budget"].iloc[0])] - _points(rows)
-        if lacking:
+        if pd.to_numeric(rows["run_shapes"], errors="coerce").ne(len(rows)).any():
+            records[run_dir].update(status="malformed", error=(
+                f"{path}: run {run_dir} has {len(rows)} rows but its run_shapes column says "
+                f"{rows['run_shapes'].iloc[0]} (truncated?)"))
+        elif lacking:
             records[run_dir].update(status="malformed", error=(
                 f"{path}: run {run_dir} lacks {len(lacking)} of the test shapes (or point counts) that other "
                 "runs of its benchmark and budget have (truncated?)"))

@@ -160,7 +160,8 @@ def write_table(result: TableResult, prov: Provenance, out: Path) -> list[Path]:
 def failed_lines(status: pd.DataFrame) -> list[str]:
     """One line per run folder that is not complete, with its error."""
     bad = status[status["status"] != "complete"]
-    return [f"{row.run_dir}: {row.status}: {row.error}" for row in bad.itertuples()]
+    return [f"{row.run_dir}: {row.status}" + (f": {row.error}" if isinstance(row.error, str) and row.error else "")
+            for row in bad.itertuples()]
 
 
 def write_readme(results: list[TableResult], prov: Provenance, out: Path) -> Path:
