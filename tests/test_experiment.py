@@ -97,7 +97,9 @@ def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
         (["backbone.width=-1"], "backbone.width=-1: expected a number > 0"),
         (["seed=4294967296"], "seed=4294967296: expected an integer in [0, 2**32)"),
         (["checkpoint.every_n_train_steps=abc"], "checkpoint.every_n_train_steps='abc': expected an integer >= 1 or null"),
-        (["optimizer.lr=-1"], "optimizer/scheduler settings: Invalid learning rate: -1 (check optimizer.* and scheduler.*)"),
+        (["optimizer.lr=-1"], "optimizer/scheduler settings (optimizer.lr=-1; scheduler.milestones=[8, 11]; "
+                              "scheduler.gamma=0.1): Invalid learning rate: -1"),
+        (["optimizer.lr=abc"], "optimizer/scheduler settings (optimizer.lr='abc';"),
     ],
 )
 def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):

@@ -87,7 +87,9 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
         try:  # built once here, so that a bad value is named before any data is read
             module.configure_optimizers()
         except Exception as err:  # noqa: BLE001 - torch raises many kinds for bad settings
-            raise ConfigError(f"optimizer/scheduler settings: {err} (check optimizer.* and scheduler.*)") from None
+            given = "; ".join(f"{group}.{key}={value!r}" for group in ("optimizer", "scheduler")
+                              for key, value in (cfg.get(group) or {}).items() if not key.startswith("_"))
+            raise ConfigError(f"optimizer/scheduler settings ({given}): {err}") from None
     if module.trainable != cfg.learned:
         raise ConfigError(
             f"learned={cfg.learned} but the estimator has {'' if module.trainable else 'no '}parameters to train: "

@@ -151,7 +151,9 @@ def check_metrics(frame: pd.DataFrame, source: str) -> pd.DataFrame:
             bad |= (values <= 0) | (values != values.round())
         if bad.any():
             i = int(bad.to_numpy().argmax())
-            raise RunFolderError(f"{source} line {frame.index[i] + 2}: {column}={str(frame[column].iloc[i])!r} is not a valid number")
+            raw = frame[column].iloc[i]
+            shown = "" if pd.isna(raw) else str(raw)  # an empty cell is read as NaN
+            raise RunFolderError(f"{source} line {frame.index[i] + 2}: {column}={shown!r} is not a valid number")
         frame[column] = values.astype(int) if column == "n_points" else values.astype(float)
     duplicated = frame.duplicated(["split", "shape"])
     if duplicated.any():

@@ -81,6 +81,10 @@ def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path,
         else:
             assert table3_cell(tmp_path / "b", row="None")["n_seeds"] == 0  # nothing from the partial run
 
+    cut.write_text(lines[0])  # only the header is left
+    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "h")]) == 2
+    assert "no result rows below the header" in capsys.readouterr().err
+
     bad = lines[:]
     bad[5] = bad[5].replace(",100\n", ",many\n")
     cut.write_text("".join(bad))

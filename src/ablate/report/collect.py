@@ -135,6 +135,8 @@ def read_results_csv(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     if data and not data.endswith(b"\n"):
         raise ValueError(f"{path}: the last line is incomplete (the file was truncated); rebuild it from the run folders")
     frame = read_table(path)
+    if frame.empty:
+        raise ValueError(f"{path}: no result rows below the header (truncated?); rebuild it from the run folders")
     records, checked = {}, {}
     for run_dir, rows in frame.groupby("run_dir", sort=False):
         records[run_dir] = {**{c: rows[c].iloc[0] for c in CONFIG_COLUMNS}, "status": "complete", "error": None}
