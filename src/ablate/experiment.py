@@ -107,7 +107,7 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
             f"points_per_patch={cfg.points_per_patch} (neighbors + 1 for classic runs) is larger than "
             f"the smallest cloud of {root} ({smallest} points)"
         )
-    eval_points = cfg.datamodule.eval_points
+    eval_points = datamodule.eval_points
     fewest = min(len(datamodule.cloud(name).pidx) for name in datamodule.test_names)
     if eval_points is not None and eval_points > fewest:
         raise ConfigError(
@@ -136,11 +136,9 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
             "its weights are broken (a diverged training or a damaged checkpoint)"
         )
     truth = {name: datamodule.cloud(name).normals[datamodule.eval_indices(name)] for name in datamodule.test_names}
+    # One row per (split, shape) at all of its evaluation points: gather_predictions refuses any
+    # shape whose predictions do not cover its evaluation points, evaluate_shapes any missing shape.
     per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
-    expected = {name: len(datamodule.eval_indices(name)) for name in datamodule.test_names}
-    if len(per_shape) != sum(len(v) for v in datamodule.splits.values()) or any(
-            n != expected[name] for name, n in zip(per_shape["shape"], per_shape["n_points"])):
-        raise RuntimeError("the evaluation does not cover every test shape at its evaluation points")
     write_normals(run_dir, predicted, datamodule)
     summary["metrics"] = folder.write_metrics(per_shape)
 
