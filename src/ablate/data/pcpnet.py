@@ -7,8 +7,8 @@ set, one name a line, without extension.
 
 Parsed shapes are cached as ``.npz`` files outside the benchmark folder (which may be
 read-only), keyed by a digest of the source files' contents (a file edited in place with the
-same size and modification time is parsed again), so a second load of a 100k-point shape takes
-about 13 ms (the official armadillo, digest included).
+same size and modification time is parsed again); a second load reads the files' bytes for the
+digest but does not parse them.
 
 Shape names come from list files and become file names, so they must be plain names: no path
 separators, no ``..``, nothing absolute. Nothing here writes into a benchmark folder except
@@ -188,7 +188,7 @@ def default_cache_dir() -> Path:
 def _cache_path(root: Path, name: str, cache_dir: Path | None) -> Path:
     """Cache file for a shape: one folder per benchmark root, one key per content of its files.
 
-    BLAKE2b of the bytes: most of the 13 ms a cached 100k-point shape takes to load.
+    BLAKE2b of the bytes: the only work on the source files that a cached load does.
     """
     root = root.resolve()
     folder = (cache_dir or default_cache_dir()) / "pcpnet" / hashlib.sha1(str(root).encode()).hexdigest()[:16]
