@@ -21,7 +21,8 @@ from support import run
 
 def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path):
     summary = run(["+experiment=jet", "neighbors=18", f"data.root={procedural_root}", "datamodule.eval_points=null"], tmp_path)
-    assert summary["status"] == "complete" and summary["settings"]["method"] == "jet"
+    assert summary["status"] == "complete" and summary["choices"]["fit"] == "jet"
+    assert summary["settings"]["fit.order"] == 2 and summary["settings"]["learned"] is False
     metrics = pd.read_csv(tmp_path / runs.METRICS, keep_default_na=False)
     assert list(metrics.columns) == ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
     assert metrics["split"].unique().tolist() == ["None", "0.00125", "0.006", "0.012", "Gradient", "Stripes"]
@@ -44,8 +45,12 @@ def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path)
 def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
     summary = run([f"+experiment={experiment}", "budget=smoke", *small_data], tmp_path)
     assert summary["status"] == "complete" and summary["budget"] == "smoke"
-    assert summary["settings"]["update"] == (experiment in ("update", "full"))
-    assert summary["settings"]["selection"] == ("topk" if experiment in ("topk", "full") else "none")
+    assert summary["choices"]["update"] == ("pointwise" if experiment in ("update", "full") else "none")
+    assert summary["choices"]["selection"] == ("topk" if experiment in ("topk", "full") else "none")
+    # The settings a report selects by: the identity inputs as dotted keys, without the seed.
+    assert summary["settings"]["datamodule.points_per_patch"] == 256
+    assert ("selection.k" in summary["settings"]) == (experiment in ("topk", "full"))
+    assert "seed" not in summary["settings"] and "data.name" not in summary["settings"]
     assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
     assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
     assert np.isfinite(summary["average"]["rmse"])

@@ -22,7 +22,7 @@ from ablate.config import ConfigError, validate
 from ablate.data.benchmark import ensure_benchmark
 from ablate.data.pcpnet import write_table
 from ablate.evaluation import evaluate_shapes, summarize
-from ablate.identity import identity_hash, identity_inputs
+from ablate.identity import flat_settings, identity_hash, identity_inputs
 from ablate.lit import NormalEstimationModule
 
 log = logging.getLogger(__name__)
@@ -65,11 +65,11 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
             "data": {"name": OmegaConf.select(cfg, "data.name")},
             "choices": {k: v for k, v in choices.items() if not k.startswith("hydra")},
             "identity": inputs,
+            "settings": flat_settings(inputs),
         }
         folder.write_summary(summary)
         try:
             validate(cfg)
-            summary["settings"] = settings(cfg, summary["choices"])
             return _train_and_evaluate(cfg, folder, summary, resume)
         except BaseException as error:
             folder.record_failure(summary, error)
@@ -170,21 +170,6 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
     if trainer.global_step == 0:
         raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
-
-
-def settings(cfg: DictConfig, choices: Mapping[str, str]) -> dict:
-    """The few settings the reports select runs by, read from the config and its group choices."""
-    learned = bool(cfg.learned)
-    return {
-        "method": "learned" if learned else choices.get("fit"),
-        "points_per_patch": int(cfg.points_per_patch),
-        "k": int(cfg.k),
-        "neighbors": int(cfg.neighbors),
-        "jet_order": int(cfg.jet_order),
-        "update": choices.get("update") != "none",
-        "selection": choices.get("selection"),
-        "width": float(cfg.backbone.width) if learned else None,
-    }
 
 
 def benchmark_identity(cfg: DictConfig, root: Path) -> dict:

@@ -11,6 +11,10 @@ counts, checkpoint intervals, ``force``), and keys nobody reads (``+foo=1``).
 The hash is computed from the composed config alone, before anything is built: Hydra's run
 folder name calls it through the ``run_id`` resolver, and the runner records it (with its
 inputs) in ``summary.json`` and in every checkpoint.
+
+Reports select runs by what the runner records next to the hash: the config group choices
+(:func:`selected_choices`) and the identity inputs flattened to dotted keys
+(:func:`flat_settings`), so that a table column finds its runs from its overrides alone.
 """
 
 from __future__ import annotations
@@ -69,6 +73,35 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
     else:
         inputs["seed"] = cfg.seed
     return inputs
+
+
+# Groups a report does not select by: it fixes the benchmark and the budget itself, and an
+# experiment or table name is a label (two experiments may state the same run).
+UNSELECTED_GROUPS = ("data", "budget", "experiment", "table")
+
+
+def selected_choices(choices: dict[str, str | None]) -> dict[str, str | None]:
+    """The group choices (Hydra's ``runtime.choices``) a run is selected by in a table."""
+    return {group: option for group, option in choices.items()
+            if not group.startswith("hydra") and group not in UNSELECTED_GROUPS}
+
+
+def flat_settings(inputs: dict[str, Any]) -> dict[str, Any]:
+    """Identity inputs as dotted keys (``selection.k``, ``optimizer.lr``), without the benchmark
+    (reported by name and builder), the seed (a table's rows per seed) and the targets (the
+    group choices name them)."""
+    flat: dict[str, Any] = {}
+
+    def walk(prefix: str, node: Any) -> None:
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key not in ("_target_", "_partial_"):
+                    walk(f"{prefix}.{key}" if prefix else str(key), value)
+        else:
+            flat[prefix] = node
+
+    walk("", {k: v for k, v in inputs.items() if k not in ("data", "seed")})
+    return flat
 
 
 def identity_hash(inputs: dict[str, Any]) -> str:
