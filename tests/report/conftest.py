@@ -22,14 +22,11 @@ def runs(tmp_path: Path) -> Path:
     root = tmp_path / "runs"
     base = "meshes/cpu"
     for seed, level in ((0, 14.0), (1, 16.0)):
-        write_run(root, f"{base}/full/r256-k50-s{seed}", "full",
-                  {"k": 50, "update": True, "selection": "topk"}, seed, level, pgp=0.6)
-        write_run(root, f"{base}/baseline/r256-s{seed}", "baseline", {}, seed, 17.0,
-                  spread=0.2)
-    write_run(root, f"{base}/topk/r256-k50-s0", "topk", {"k": 50, "selection": "topk"}, 0, 16.0)
-    write_run(root, f"{base}/pca/n18-s0", "pca", {"method": "pca"}, 0, 19.0, pgp=0.3)
-    write_run(root, f"{base}/full/r512-k100-s0", "full",
-              {"points_per_patch": 512, "k": 100, "update": True, "selection": "topk"}, 0, 0.0,
+        write_run(root, f"{base}/full/r256-k50-s{seed}", ["+experiment=full", "k=50"], seed, level, pgp=0.6)
+        write_run(root, f"{base}/baseline/r256-s{seed}", ["+experiment=baseline"], seed, 17.0, spread=0.2)
+    write_run(root, f"{base}/topk/r256-k50-s0", ["+experiment=topk", "k=50"], 0, 16.0)
+    write_run(root, f"{base}/pca/n18-s0", ["+experiment=pca", "neighbors=18"], 0, 19.0, pgp=0.3)
+    write_run(root, f"{base}/full/r512-k100-s0", ["+experiment=full", "points_per_patch=512", "k=100"], 0, 0.0,
               status="failed", error="CUDA out of memory")
     (root / f"{base}/update/r256-s0/.hydra").mkdir(parents=True)
     broken = root / f"{base}/update/r512-s0"

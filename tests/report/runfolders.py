@@ -13,28 +13,33 @@ from pathlib import Path
 
 import pandas as pd
 
+from ablate.identity import flat_settings, identity_inputs
 from ablate.report.collect import SPLITS
 from ablate.runs import RunFolder
+from support import compose_run
 
 SHAPES = ("a", "b")
 
 
-def write_run(root: Path, rel: str, experiment: str, settings: dict, seed: int, level: float,
+def write_run(root: Path, rel: str, overrides: list[str], seed: int, level: float,
               pgp: float = 0.5, status: str = "complete", error: str | None = None,
               data: str = "meshes", budget: str = "cpu", spread: float = 0.1,
               splits: tuple[str, ...] = SPLITS) -> Path:
-    """Write one run folder; every split's mean RMSE is ``level``, every PGP is ``pgp``."""
+    """Write one run folder of `python -m ablate OVERRIDES data=DATA budget=BUDGET seed=SEED`,
+    recording its choices and settings as the runner does; every split's mean RMSE is
+    ``level``, every PGP is ``pgp``."""
     run = root / rel
     run.mkdir(parents=True)
-    full = {"method": "learned", "points_per_patch": 256, "k": 256, "neighbors": 18,
-            "jet_order": 3, "update": False, "selection": "none", **settings}
+    cfg, choices = compose_run([f"data={'meshes' if data == 'other' else data}", f"budget={budget}",
+                                *overrides, f"seed={seed}"])
     summary = {
-        "status": status, "error": error, "experiment": experiment,
+        "status": status, "error": error, "experiment": cfg.name,
         "config_hash": f"{zlib.crc32(rel.encode()):010x}", "git_commit": "c0ffee", "seed": seed,
         "started": "2025-01-01T00:00:00", "finished": "2025-01-01T01:00:00", "machine": {},
         "budget": budget, "data": {"name": data, "root": "/data", "builder_version": "1",
                                    "seed": 0},
-        "settings": full, "splits": {}, "average": {},
+        "choices": {k: v for k, v in choices.items() if not k.startswith("hydra")},
+        "settings": flat_settings(identity_inputs(cfg)), "splits": {}, "average": {},
     }
     if status == "complete":
         rows = [{"split": split, "shape": f"{shape}_{split}",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from ablate.report.collect import (RESULT_COLUMNS, SPLITS, choose_benchmark, collect_runs,
+from ablate.report.collect import (CONFIG_COLUMNS, SHAPE_COLUMNS, SPLITS, choose_benchmark, collect_runs,
                                    collect_status, filter_benchmark, read_table)
 
 from runfolders import write_run
@@ -12,15 +12,21 @@ from runfolders import write_run
 
 def test_collect_runs_keeps_complete_runs_with_config_columns(runs):
     results = collect_runs(runs)
-    assert list(results.columns) == list(RESULT_COLUMNS)
+    # Config columns, then each recorded choice and setting (text), then the per-shape columns.
+    assert list(results.columns[:len(CONFIG_COLUMNS)]) == list(CONFIG_COLUMNS)
+    assert list(results.columns[-len(SHAPE_COLUMNS):]) == list(SHAPE_COLUMNS)
+    assert {"weighting", "selection", "update", "selection.k", "fit.order", "optimizer.lr"} <= set(results.columns)
     # 2 full + 2 baseline + 1 topk + 1 pca complete runs, 12 shapes each.
     assert results["run_dir"].nunique() == 6
     assert len(results) == 6 * 12
     # "None" is a split name and "0.00125" a label, not a missing value or a float.
     assert set(results["split"]) == set(SPLITS)
     full = results[results["run_dir"] == "meshes/cpu/full/r256-k50-s1"]
-    config = full[["experiment", "points_per_patch", "k", "seed", "data", "budget"]].iloc[0]
-    assert config.tolist() == ["full", 256, 50, 1, "meshes", "cpu"]
+    config = full[["experiment", "datamodule.points_per_patch", "selection", "selection.k", "update", "seed",
+                   "data", "budget"]].iloc[0]
+    assert config.tolist() == ["full", "256", "topk", "50", "pointwise", 1, "meshes", "cpu"]
+    # A setting a run does not have is empty (the baseline selects nothing: it has no k).
+    assert results.loc[results["experiment"] == "baseline", "selection.k"].isna().all()
     assert full.groupby("split")["rmse"].mean().round(10).eq(16.0).all()
 
 
@@ -35,7 +41,7 @@ def test_collect_status_lists_failed_killed_and_malformed(runs):
 
 
 def test_complete_run_without_metrics_is_reported(tmp_path):
-    run = write_run(tmp_path, "a/r0", "full", {}, 0, 5.0)
+    run = write_run(tmp_path, "a/r0", ["+experiment=full"], 0, 5.0)
     (run / "metrics.csv").unlink()
     status = collect_status(tmp_path)
     assert status.loc[0, "status"] == "malformed"
@@ -50,12 +56,13 @@ def test_results_csv_round_trip_keeps_text_columns(runs, tmp_path):
     back = read_table(path)
     assert back["split"].tolist() == results["split"].tolist()
     assert back["config_hash"].tolist() == results["config_hash"].tolist()
+    pd.testing.assert_frame_equal(back[results.columns[11:-6]], results[results.columns[11:-6]])
 
 
 def test_choose_benchmark_picks_most_runs_and_says_so(tmp_path):
     for seed in range(2):
-        write_run(tmp_path, f"big/r{seed}", "full", {}, seed, 5.0, data="meshes")
-    write_run(tmp_path, "small/r0", "full", {}, 0, 5.0, data="other")
+        write_run(tmp_path, f"big/r{seed}", ["+experiment=full"], seed, 5.0, data="meshes")
+    write_run(tmp_path, "small/r0", ["+experiment=full"], 0, 5.0, data="other")
     status = collect_status(tmp_path)
     data, budget, note = choose_benchmark(status, None, None)
     assert (data, budget) == ("meshes", "cpu")

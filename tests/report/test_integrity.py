@@ -17,7 +17,7 @@ COLUMN = "256 baseline"
 
 def two_seeds(root):
     for seed in (0, 1):
-        write_run(root, f"meshes/cpu/baseline/r256-s{seed}", "baseline", {}, seed, 10.0 + seed)
+        write_run(root, f"meshes/cpu/baseline/r256-s{seed}", ["+experiment=baseline"], seed, 10.0 + seed)
     return root / "meshes/cpu/baseline/r256-s1"
 
 
@@ -44,11 +44,11 @@ def test_a_corrupted_metrics_file_is_flagged_and_not_averaged(tmp_path, capsys, 
     assert "meshes/cpu/baseline/r256-s1: malformed" in printed.out and "1 run(s) left out" in printed.err
     cell = table3_cell(tmp_path / "out")
     assert cell["n_seeds"] == 1 and cell["mean"] == pytest.approx(10.0)  # seed 0 only, and said so
-    assert f"{COLUMN}: seed(s) 1 missing" in (tmp_path / "out" / "README.md").read_text()
+    assert f"{COLUMN}: seed(s) 1, 2 missing" in (tmp_path / "out" / "README.md").read_text()
 
 
 def test_a_run_without_a_split_is_listed(tmp_path):
-    run = write_run(tmp_path, "meshes/cpu/baseline/r256-s0", "baseline", {}, 0, 10.0, splits=SPLITS[:5])
+    run = write_run(tmp_path, "meshes/cpu/baseline/r256-s0", ["+experiment=baseline"], 0, 10.0, splits=SPLITS[:5])
     assert collect_status(tmp_path).loc[0, "status"] == "complete"
     report = build_report(tmp_path, tmp_path / "out")
     table3 = next(t for t in report.tables if t.spec.name == "table3")

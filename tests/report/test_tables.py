@@ -8,9 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ablate.report import build_report, reference
+from ablate.report import build_report
 from ablate.report.__main__ import main
-from ablate.report.tables import (AVERAGE, IMPROVEMENT, MISSING, TABLE3, format_cell,
+from ablate.report.spec import TableConfig
+from ablate.report.tables import (AVERAGE, IMPROVEMENT, MISSING, PAPER_PREFIX, format_cell,
                                   improvement, paired_test)
 
 
@@ -43,7 +44,7 @@ def test_bold_best_of_our_columns_only(report):
     rmse = _table(report, "table1").metrics["rmse"]
     # The paper's 5.33 is lower than our 15.00, but reference columns never take part.
     assert rmse.bold.loc["None"][rmse.bold.loc["None"]].index.tolist() == ["Ours 256"]
-    assert not rmse.bold.filter(like=reference.PREFIX).to_numpy().any()
+    assert not rmse.bold.filter(like=PAPER_PREFIX).to_numpy().any()
     pgp = _table(report, "table1").metrics["pgp10"]
     assert pgp.bold.loc[AVERAGE, "Ours 256"] and not pgp.bold.loc[AVERAGE, "PCA small"]
     md = (report.files[0].parent / "table1.md").read_text()
@@ -54,11 +55,11 @@ def test_reference_columns_follow_ours_and_are_the_papers(report):
     text = _table(report, "table1").metrics["rmse"].text
     ours = [c.label for c in _table(report, "table1").spec.columns]
     assert text.columns[:len(ours)].tolist() == ours
-    assert all(c.startswith(reference.PREFIX) for c in text.columns[len(ours):])
+    assert all(c.startswith(PAPER_PREFIX) for c in text.columns[len(ours):])
     assert text.loc["None", "paper: Ours 256"] == "5.33"
     assert text.loc[AVERAGE, "paper: DeepFit"] == "11.80"
     # PGP has no paper numbers.
-    assert not any(c.startswith(reference.PREFIX)
+    assert not any(c.startswith(PAPER_PREFIX)
                    for c in _table(report, "table1").metrics["pgp5"].text.columns)
 
 
@@ -90,12 +91,13 @@ def test_improvement_row(report):
 
 
 def test_typed_paper_improvements_match_typed_averages():
-    """Checks the typing of reference.py: the paper's improv. row from its Average row."""
-    for column in TABLE3.columns:
+    """Checks the typing of table3.yaml: the paper's improv. row from its Average row."""
+    spec = TableConfig().table("table3")
+    paper = {c.label: c.paper for c in spec.columns}
+    for column in spec.columns:
         if column.baseline:
-            value = improvement(reference.TABLE3[column.label][-1],
-                                reference.TABLE3[column.baseline][-1], True)
-            assert round(value, 2) == reference.TABLE3_IMPROVEMENT[column.label]
+            value = improvement(paper[column.label][-1], paper[column.baseline][-1], True)
+            assert round(value, 2) == column.paper_improvement
 
 
 def test_significance(report):

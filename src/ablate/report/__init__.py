@@ -1,8 +1,9 @@
-"""Regenerate the paper's Tables 1-3 from run folders: collect, tabulate, render.
+"""Build the tables of ``conf/table/*.yaml`` from run folders: collect, tabulate, render.
 
 :func:`build_report` is what ``python -m ablate.report`` runs; the pieces live in
-``collect`` (run folders -> DataFrames), ``tables`` (specs and cell numbers), ``reference``
-(the paper's numbers) and ``render`` (Markdown / LaTeX / CSV files).
+``collect`` (run folders -> DataFrames), ``spec`` (table files -> TableSpecs and column
+selectors), ``tables`` (cell numbers), ``render`` (Markdown / LaTeX / CSV files) and
+``figures`` (a plot per table).
 """
 
 from __future__ import annotations
@@ -14,9 +15,11 @@ import pandas as pd
 
 from ablate.atomic import atomic_write_text
 
-from .collect import RESULT_COLUMNS, choose_benchmark, filter_benchmark, load_runs, read_results_csv
+from .collect import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv
+from .figures import write_figure
 from .render import failed_lines, provenance, write_readme, write_table
-from .tables import TABLES, TableResult, build_table
+from .spec import TableConfig
+from .tables import TableResult, build_table
 
 __all__ = ["Report", "build_report"]
 
@@ -43,31 +46,54 @@ class Report:
         return "\n".join(lines)
 
 
-def _seeds(*frames: pd.DataFrame) -> list[int]:
-    """Every seed any run folder used: the seeds each column is expected to have."""
-    return sorted({int(s) for frame in frames for s in frame["seed"].dropna()})
-
-
-def build_report(runs_dir: Path, out: Path, data: str | None = None, budget: str | None = None,
-                 from_csv: Path | None = None) -> Report:
-    """Read the runs (or a results.csv), build every table and write all report files."""
+def read_sources(runs_dir: Path | None, from_csv: Path | None) -> tuple[pd.DataFrame, pd.DataFrame, str]:
+    """(results, status, description) of run folders, a results.csv, or both (a run in both: its folder)."""
+    frames, statuses, described = [], [], []
+    if runs_dir is not None:
+        results, status = load_runs(Path(runs_dir))
+        frames.append(results), statuses.append(status)
+        described.append(f"run folders under {runs_dir}")
     if from_csv is not None:
         results, status = read_results_csv(Path(from_csv))
-        source = f"{from_csv} (rebuilt from CSV: failed runs are not recorded in it)"
-    else:
-        results, status = load_runs(Path(runs_dir))
-        source = f"run folders under {runs_dir}"
+        if frames:
+            known = set(statuses[0]["run_dir"])
+            results, status = results[~results["run_dir"].isin(known)], status[~status["run_dir"].isin(known)]
+        frames.append(results), statuses.append(status)
+        described.append(f"{from_csv} (failed runs are not recorded in it)")
+    status = pd.concat([s for s in statuses if len(s)], ignore_index=True) if any(len(s) for s in statuses) else statuses[0]
+    return ordered([f for f in frames if len(f)]), status, " and ".join(described)
+
+
+def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budget: str | None = None,
+                 from_csv: Path | None = None, tables: list[str] | None = None,
+                 config_dirs: list[Path] = (), overrides: list[str] = ()) -> Report:
+    """Read the runs (and/or a results.csv), build the tables and write all report files.
+
+    tables: names of table files (default: all of conf/table/ and the config dirs' table/);
+    config_dirs: added to Hydra's search path (a user's own tables and components);
+    overrides: applied to every column's config (as they were to the sweep's command line).
+    """
+    if runs_dir is None and from_csv is None:
+        runs_dir = Path("runs")
+    results, status, source = read_sources(runs_dir, from_csv)
     data, budget, note = choose_benchmark(status, data, budget)
     results = filter_benchmark(results, data, budget)
     status = filter_benchmark(status, data, budget, keep_unknown=True)
-    seeds = _seeds(results, status)
-    tables = [build_table(spec, results, seeds) for spec in TABLES]
+    config = TableConfig(config_dirs)
+    if data is None or budget is None:  # no run to report: every column stays empty
+        data, budget = data or "procedural", budget or "cpu"
 
+    def selector_of(column, seed):
+        return config.selector(column, data, budget, seed, overrides)
+
+    with config.session():
+        specs = [config.table(name) for name in (tables or config.names())]
+        built = [build_table(spec, results, selector_of) for spec in specs]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     prov = provenance(results, status, source, note)
-    files = [path for result in tables for path in write_table(result, prov, out)]
+    files = [path for result in built for path in (*write_table(result, prov, out), *write_figure(result, out))]
     results_csv = out / "results.csv"
-    atomic_write_text(results_csv, results[list(RESULT_COLUMNS)].to_csv(index=False))
-    files += [results_csv, write_readme(tables, prov, out)]
-    return Report(tables, failed_lines(status), int((status["status"] == "malformed").sum()), note, files)
+    atomic_write_text(results_csv, results.to_csv(index=False))
+    files += [results_csv, write_readme(built, prov, out)]
+    return Report(built, failed_lines(status), int((status["status"] == "malformed").sum()), note, files)

@@ -1,8 +1,9 @@
-"""``python -m ablate.report``: regenerate Tables 1-3 from run folders (or from results.csv).
+"""``python -m ablate.report``: build the tables of conf/table/ from run folders (and/or a results.csv).
 
 One report covers one benchmark (data name) and one budget. Without --data/--budget and with
 several present, the pair with the most run folders is reported and the summary says so; run
-again with --data/--budget for the others.
+again with --data/--budget for the others. A table of your own: --config-dir DIR (a folder
+with table/NAME.yaml and any components it names, as given to the sweep's hydra.searchpath).
 """
 
 from __future__ import annotations
@@ -18,10 +19,17 @@ from . import build_report
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m ablate.report", description=__doc__)
-    parser.add_argument("--runs", type=Path, default=Path("runs"),
-                        help="folder holding the run folders (searched recursively)")
+    parser.add_argument("--runs", type=Path, default=None,
+                        help="folder holding the run folders, searched recursively (default: runs, "
+                             "unless --from-csv is given)")
     parser.add_argument("--from-csv", type=Path, default=None,
-                        help="rebuild from a results.csv written by an earlier report")
+                        help="a results.csv written by an earlier report (with --runs: both)")
+    parser.add_argument("--table", action="append", default=None,
+                        help="a table file's name (repeatable; default: every table)")
+    parser.add_argument("--config-dir", type=Path, action="append", default=[],
+                        help="a config folder added to the search path (repeatable)")
+    parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
+                        help="an override the sweep was given, applied to every column (repeatable)")
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     parser.add_argument("--data", default=None, help="benchmark name (data.name) to report")
     parser.add_argument("--budget", default=None, help="budget name to report")
@@ -31,12 +39,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Exit status: 0 all used runs intact, 1 runs left out as malformed (listed), 2 input refused."""
     args = parse_args(argv)
-    source = args.from_csv if args.from_csv is not None else args.runs
-    if not source.exists():
-        return refuse(f"{source} does not exist")
+    runs = args.runs if args.runs is not None or args.from_csv is not None else Path("runs")
+    for source in (runs, args.from_csv):
+        if source is not None and not source.exists():
+            return refuse(f"{source} does not exist")
     try:
-        report = build_report(args.runs, args.out, args.data, args.budget, args.from_csv)
-    except (OSError, ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv
+        report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
+                              args.config_dir, args.override)
+    except (OSError, ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv or table file
         return refuse(str(exc))
     print(report.summary())
     if report.malformed:

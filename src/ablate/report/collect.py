@@ -15,24 +15,31 @@ from pathlib import Path
 
 import pandas as pd
 
+from ablate.identity import selected_choices
 from ablate.runs import RunFolderError, check_metrics, read_metrics
 
 SPLITS = ("None", "0.00125", "0.006", "0.012", "Gradient", "Stripes")
+# How the paper labels the splits (its rows).
+SPLIT_LABELS = {"None": "No noise", "0.00125": "Low noise (σ=0.00125)", "0.006": "Med noise (σ=0.006)",
+                "0.012": "High noise (σ=0.012)", "Gradient": "Gradient", "Stripes": "Stripes"}
 METRICS = ("rmse", "pgp5", "pgp10")
-SETTINGS = ("method", "points_per_patch", "k", "neighbors", "jet_order", "update", "selection")
 # run_shapes: the rows the run's metrics.csv holds (one per test shape), so that a results.csv
 # cut at a line boundary still shows which run lost rows.
 CONFIG_COLUMNS = (
-    "run_dir", "experiment", *SETTINGS, "budget", "data", "builder_version", "data_seed",
+    "run_dir", "experiment", "budget", "data", "builder_version", "data_seed",
     "seed", "config_hash", "git_commit", "finished", "run_shapes",
 )
-RESULT_COLUMNS = (*CONFIG_COLUMNS, "split", "shape", *METRICS, "n_points")
+SHAPE_COLUMNS = ("split", "shape", *METRICS, "n_points")
+RESULT_COLUMNS = (*CONFIG_COLUMNS, *SHAPE_COLUMNS)
 STATUS_COLUMNS = (*CONFIG_COLUMNS, "status", "error")
+# Between the config and the shape columns, a results frame holds one text column per recorded
+# group choice (``weighting``: its option) and per setting (``selection.k``: its value as JSON):
+# what a table selects runs by (ablate.identity.selected_choices / flat_settings).
 
 # Columns that must stay text when read back from CSV: "None" is a split name, not a missing
 # value, "0.00125" is a split name, not a float, and a hash like "1234e567" is not a number.
 TEXT_COLUMNS = (
-    "run_dir", "experiment", "method", "selection", "budget", "data", "builder_version",
+    "run_dir", "experiment", "budget", "data", "builder_version",
     "config_hash", "git_commit", "finished", "split", "shape",
 )
 _RUN_MARKERS = ("summary.json", "metrics.csv", ".hydra")
@@ -46,9 +53,11 @@ def find_run_dirs(runs_dir: Path) -> list[Path]:
 
 
 def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.DataFrame:
-    """Read a metrics/results CSV keeping split names and hashes as text."""
-    text = {c: str for c in TEXT_COLUMNS if c in columns}
+    """Read a metrics/results CSV keeping split names, hashes, choices and settings as text."""
     try:
+        header = pd.read_csv(path, nrows=0).columns
+        known = set(RESULT_COLUMNS) - set(TEXT_COLUMNS)
+        text = {c: str for c in header if c not in known}
         frame = pd.read_csv(path, dtype=text, keep_default_na=False, na_values=[""])
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not a results table ({str(exc).strip()})") from None
@@ -60,13 +69,11 @@ def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.Data
 
 def _config(summary: dict, run_dir: str) -> dict:
     """The configuration columns of one run, from its summary (absent keys become None)."""
-    settings = summary.get("settings") or {}
     data = summary.get("data") or {}
     metrics = summary.get("metrics")
     return {
         "run_dir": run_dir,
         "experiment": summary.get("experiment"),
-        **{key: settings.get(key) for key in SETTINGS},
         "budget": summary.get("budget"),
         "data": data.get("name"),
         "builder_version": data.get("builder_version"),
@@ -77,6 +84,20 @@ def _config(summary: dict, run_dir: str) -> dict:
         "finished": summary.get("finished"),
         "run_shapes": metrics.get("rows") if isinstance(metrics, dict) else None,
     }
+
+
+def canonical(value) -> str:
+    """A setting as the text a results frame holds: a text as itself, else its JSON with keys
+    sorted (``auto``, ``50``, ``true``, ``[8, 11]``)."""
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+
+
+def selection_columns(summary: dict) -> dict[str, str]:
+    """The recorded group choices and settings of a run, as the text columns a table selects by."""
+    choices = summary.get("choices") if isinstance(summary.get("choices"), dict) else {}
+    settings = summary.get("settings") if isinstance(summary.get("settings"), dict) else {}
+    return {**{group: option for group, option in selected_choices(choices).items() if option is not None},
+            **{key: canonical(value) for key, value in settings.items()}}
 
 
 def _read_summary(run_dir: Path) -> tuple[dict, str, str | None]:
@@ -106,7 +127,8 @@ def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
         record.update(status="malformed", error=f"complete but unusable: {exc}")
         return record, None
     config = {key: record[key] for key in CONFIG_COLUMNS}
-    return record, metrics.assign(**config)[list(RESULT_COLUMNS)]
+    selection = selection_columns(summary)
+    return record, metrics.assign(**config, **selection)[[*CONFIG_COLUMNS, *selection, *SHAPE_COLUMNS]]
 
 
 def load_runs(runs_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -118,8 +140,16 @@ def load_runs(runs_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
         records.append(record)
         if metrics is not None:
             frames.append(metrics)
-    results = pd.concat(frames, ignore_index=True) if frames else empty_results()
-    return results, pd.DataFrame(records, columns=list(STATUS_COLUMNS))
+    return ordered(frames), pd.DataFrame(records, columns=list(STATUS_COLUMNS))
+
+
+def ordered(frames: list[pd.DataFrame]) -> pd.DataFrame:
+    """Concatenated results frames, columns in order: config, selection (sorted), shape."""
+    if not frames:
+        return empty_results()
+    results = pd.concat(frames, ignore_index=True)
+    selection = sorted(set(results.columns) - set(RESULT_COLUMNS))
+    return results[[*CONFIG_COLUMNS, *selection, *SHAPE_COLUMNS]]
 
 
 def read_results_csv(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -162,8 +192,7 @@ def read_results_csv(path: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
         else:
             good.append(rows)
     records = list(records.values())
-    results = pd.concat(good, ignore_index=True) if good else empty_results()
-    return results[list(RESULT_COLUMNS)], pd.DataFrame(records, columns=list(STATUS_COLUMNS))
+    return ordered(good), pd.DataFrame(records, columns=list(STATUS_COLUMNS))
 
 
 def _points(rows: pd.DataFrame) -> set[tuple]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -12,10 +13,16 @@ import pandas as pd
 from ablate.atomic import atomic_write_text
 from ablate.runs import git_commit
 
-from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, TableResult
+from .collect import SPLIT_LABELS
+from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, TableResult
 
-# pdflatex reads UTF-8, but these marks are safer as LaTeX's own spellings.
-_LATEX_MARKS = {"±": r"$\pm$", "—": "---", "–": "--"}
+# pdflatex reads UTF-8, but these marks are safer as LaTeX's own spellings (σ has no glyph in
+# LaTeX's default text fonts).
+_LATEX_MARKS = {"±": r"$\pm$", "—": "---", "–": "--", "σ": r"$\sigma$"}
+# Every tabular is scaled down to the text width when wider, never up (graphicx's \resizebox
+# gives its natural width as \width): the LaTeX preamble needs \usepackage{booktabs,graphicx}.
+_FIT_BEGIN = "\\resizebox{\\ifdim\\width>\\linewidth\\linewidth\\else\\width\\fi}{!}{%\n"
+_FIT_END = "}\n"
 # Captions are not table cells, so Styler does not escape them; these are the characters the
 # captions can hold that LaTeX would misread.
 _CAPTION_ESCAPES = {"%": r"\%", "&": r"\&", "_": r"\_", "#": r"\#"}
@@ -61,18 +68,27 @@ def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: s
     return Provenance(lines, status[columns].sort_values("run_dir"))
 
 
+def labelled(text: pd.DataFrame) -> pd.DataFrame:
+    """Rows named as in the paper (split codes -> "Low noise (σ=0.00125)", ...)."""
+    return text.rename(index=SPLIT_LABELS)
+
+
 def to_latex(text: pd.DataFrame, bold: pd.DataFrame | None, caption: str, label: str) -> str:
-    """A booktabs table float of display strings, bold where ``bold`` is True."""
-    styler = text.style.format(_latex_marks, escape="latex").format_index(escape="latex", axis=0)
+    """A booktabs table float of display strings, bold where ``bold`` is True, at most as wide as the text."""
+    styler = text.style.format(_latex_marks, escape="latex").format_index(_latex_marks, escape="latex", axis=0)
     styler = styler.format_index(escape="latex", axis=1)
     if bold is not None:
         styler = styler.apply(lambda _: bold.map(lambda b: "textbf:--rwrap;" if b else ""),
                               axis=None)
     # Wide tables (Table 1 has 22 columns) stay readable in a smaller font.
     styler = styler.set_table_styles([{"selector": "small", "props": ":;"}])
-    return styler.to_latex(hrules=True, caption=_replace(caption, _CAPTION_ESCAPES),
-                           label=label, position="htbp", position_float="centering",
-                           column_format="l" + "r" * text.shape[1])
+    # LaTeX numbers its floats itself: a title's own "Table 1: " would read "Table 1: Table 1: ".
+    caption = re.sub(r"^Table \S+: ", "", caption)
+    latex = styler.to_latex(hrules=True, caption=_replace(caption, _CAPTION_ESCAPES),
+                            label=label, position="htbp", position_float="centering",
+                            column_format="l" + "r" * text.shape[1])
+    return latex.replace("\\begin{tabular}", _FIT_BEGIN + "\\begin{tabular}").replace(
+        "\\end{tabular}\n", "\\end{tabular}\n" + _FIT_END)
 
 
 def _replace(value: str, replacements: dict[str, str]) -> str:
@@ -115,7 +131,7 @@ def table_markdown(result: TableResult, prov: Provenance) -> str:
              "reported RMSE, for reference only. Cells: mean ± std over seeds (one seed: the "
              "value); — = no results.", ""]
     for metric, table in result.metrics.items():
-        parts += [f"## {METRIC_TITLES[metric]}", "", to_markdown(table.text, table.bold), ""]
+        parts += [f"## {METRIC_TITLES[metric]}", "", to_markdown(labelled(table.text), labelled(table.bold)), ""]
     if not result.significance.empty:
         parts += ["## Significance (RMSE)", "", SIGNIFICANCE_NOTE, "",
                   significance_text(result.significance).to_markdown(stralign="right"), ""]
@@ -126,11 +142,18 @@ def table_markdown(result: TableResult, prov: Provenance) -> str:
 def table_latex(result: TableResult, prov: Provenance) -> str:
     """The whole LaTeX file of one table: a comment block, then one float per metric."""
     spec = result.spec
-    parts = [f"% {spec.title}", *(f"% {line}" for line in prov.lines),
+    parts = [f"% {spec.title}", "% Preamble: \\usepackage{booktabs,graphicx}", *(f"% {line}" for line in prov.lines),
              *(f"% missing: {line}" for line in result.missing), ""]
     for metric, table in result.metrics.items():
-        parts.append(to_latex(table.text, table.bold, f"{spec.title}: {METRIC_TITLES[metric]}",
-                              f"tab:{spec.name}-{metric}"))
+        # The paper's columns get a float of their own, so that ours stay legible on a page.
+        ours = [c for c in table.text.columns if not c.startswith(PAPER_PREFIX)]
+        paper = [c for c in table.text.columns if c.startswith(PAPER_PREFIX)]
+        parts.append(to_latex(labelled(table.text[ours]), labelled(table.bold[ours]),
+                              f"{spec.title}: {METRIC_TITLES[metric]}", f"tab:{spec.name}-{metric}"))
+        if paper:
+            reported = labelled(table.text[paper]).rename(columns=lambda c: c[len(PAPER_PREFIX):])
+            parts.append(to_latex(reported, None, f"{spec.title}: {METRIC_TITLES[metric]} reported by the paper",
+                                  f"tab:{spec.name}-{metric}-paper"))
     if not result.significance.empty:
         parts.append(to_latex(significance_text(result.significance), None,
                               f"{spec.title}: significance. {SIGNIFICANCE_NOTE}",

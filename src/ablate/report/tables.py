@@ -1,26 +1,26 @@
-"""Table specifications (as data) and the numbers in their cells.
+"""The numbers in a table's cells, from a TableSpec (``spec``) and the collected results.
 
-A table is a list of columns; each column is a label plus a selector (column name -> value) on
-the collected results. A cell (column, split) is, per seed, the mean of the metric over that
-split's shapes; the Average row is, per seed, the mean of the six split values. Across seeds a
-cell shows ``mean ± std`` (sample std, ddof=1); with one seed just the mean.
+Each column takes, per seed of the table, the runs whose recorded choices and settings equal
+its selector (``spec.Selector``). A cell (column, split) is, per seed, the mean of the metric
+over that split's shapes; the Average row is, per seed, the mean of the table's split values.
+Across seeds a cell shows ``mean ± std`` (sample std, ddof=1); with one seed just the mean.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 from scipy.stats import wilcoxon
 
-from . import reference
 from .collect import METRICS, SPLITS
+from .spec import AVERAGE, Column, Selector, TableSpec
 
-AVERAGE = "Average"
 IMPROVEMENT = "improv."
-ROWS = (*SPLITS, AVERAGE)
+PAPER_PREFIX = "paper: "
 MISSING = "—"
 NOT_APPLICABLE = "–"
 DECIMALS = 2
@@ -37,84 +37,12 @@ SIGNIFICANCE_COLUMNS = ["column", "baseline", "shapes", "gain_deg", "seed_std",
                         "baseline_seed_std", "seeds", "baseline_seeds", "p_value", "significant"]
 
 
-@dataclass(frozen=True)
-class Column:
-    """One column of a table: its label, which runs it takes, and what it is compared with."""
-
-    label: str
-    select: dict
-    baseline: str | None = None  # label of the column of the same r this one is tested against
-    seeded: bool = True  # classic estimators are deterministic: one run serves every seed
-
-
-@dataclass(frozen=True)
-class TableSpec:
-    """A table: name (file stem), caption, columns, and whether it has an "improv." row."""
-
-    name: str
-    title: str
-    columns: tuple[Column, ...]
-    improvement_row: bool = False
-
-
-def _ours(r: int, k: int, experiment: str = "full") -> dict:
-    return {"experiment": experiment, "points_per_patch": r, "k": k}
-
-
-def _classic(method: str, neighbors: int) -> dict:
-    return {"method": method, "neighbors": neighbors}
-
-
-def _baseline(r: int) -> dict:
-    # The baseline runs no selection, so its k (= r by default) is not part of the selector.
-    return {"experiment": "baseline", "points_per_patch": r}
-
-
-_SIZES = (("small", 18), ("med", 112), ("large", 450))
-
-TABLE1 = TableSpec(
-    "table1", "Table 1: comparison with classic estimators",
-    (Column("Ours 256", _ours(256, 50)), Column("Ours 512", _ours(512, 100)),
-     *(Column(f"PCA {size}", _classic("pca", n), seeded=False) for size, n in _SIZES),
-     *(Column(f"Jet {size}", _classic("jet", n), seeded=False) for size, n in _SIZES)),
-)
-
-
-def _topk_columns(r: int, ks: tuple[int, ...]) -> tuple[Column, ...]:
-    base = f"r={r} k={r}"
-    return (*(Column(f"r={r} k={k}", _ours(r, k, "topk"), base) for k in ks),
-            Column(base, _baseline(r)))
-
-
-TABLE2 = TableSpec(
-    "table2", "Table 2: top-k selection (k = r: no selection)",
-    (*_topk_columns(256, (30, 50, 100, 150)), *_topk_columns(512, (50, 100, 150))),
-)
-
-
-def _ablation_columns(r: int, k: int) -> tuple[Column, ...]:
-    base = f"{r} baseline"
-    return (Column(base, _baseline(r)),
-            Column(f"{r} +update", {"experiment": "update", "points_per_patch": r}, base),
-            Column(f"{r} +top-k", _ours(r, k, "topk"), base),
-            Column(f"{r} +update+top-k", _ours(r, k, "full"), base))
-
-
-TABLE3 = TableSpec(
-    "table3", "Table 3: ablation (top-k with k=50 for r=256, k=100 for r=512)",
-    (*_ablation_columns(256, 50), *_ablation_columns(512, 100)),
-    improvement_row=True,
-)
-
-TABLES = (TABLE1, TABLE2, TABLE3)
-
-
 @dataclass
 class MetricTable:
     """One metric of one table: display text, bold mask and the numbers behind them."""
 
     metric: str
-    text: pd.DataFrame  # rows x (our labels, then reference labels), strings
+    text: pd.DataFrame  # rows (split codes, Average, improv.) x (our labels, then the paper's), strings
     bold: pd.DataFrame  # same shape as text
     numbers: pd.DataFrame  # long: row, column, source, mean, std, n_seeds
 
@@ -126,44 +54,70 @@ class TableResult:
     spec: TableSpec
     metrics: dict[str, MetricTable]
     significance: pd.DataFrame
+    per_seed_average: dict[str, pd.Series]  # column label -> seed -> Average RMSE (the figure)
     missing: list[str] = field(default_factory=list)
 
     def cells(self) -> tuple[int, int]:
         """(filled, total) of our RMSE cells in the split and Average rows."""
-        text = self.metrics["rmse"].text.loc[list(ROWS), [c.label for c in self.spec.columns]]
+        text = self.metrics["rmse"].text.loc[list(rows_of(self.spec)), [c.label for c in self.spec.columns]]
         return int((text != MISSING).to_numpy().sum()), text.size
 
 
-def select_rows(results: pd.DataFrame, column: Column) -> tuple[pd.DataFrame, list[str]]:
-    """Per-shape rows of the runs a column takes, and the run folders it had to leave out.
+def rows_of(spec: TableSpec) -> tuple[str, ...]:
+    """The table's split rows, then the Average."""
+    return (*spec.rows, AVERAGE)
 
-    Several complete runs can match one (column, seed), e.g. a re-run at another commit.
-    Averaging them would count that seed twice, so the latest finished run is kept and the
-    others are returned so that the report names them.
-    """
+
+# column, seed -> the selector of that column's run at that seed (spec.TableConfig.selector).
+SelectorOf = Callable[[Column, int], Selector]
+
+
+def matching(results: pd.DataFrame, selector: Selector) -> pd.Series:
+    """Which rows belong to runs whose recorded choices and settings equal the selector's."""
     keep = pd.Series(True, index=results.index)
-    for key, value in column.select.items():
+    for key, value in (*selector.choices.items(), *selector.settings.items()):
+        if key not in results.columns:
+            return pd.Series(False, index=results.index)
         keep &= results[key] == value
+    return keep
+
+
+def select_rows(results: pd.DataFrame, spec: TableSpec, column: Column, selector_of: SelectorOf
+                ) -> tuple[pd.DataFrame, list[str], bool]:
+    """(per-shape rows of the runs a column takes, run folders it left out, whether it is learned).
+
+    A learned column takes, for each seed of the table, the runs of that seed matching its
+    selector at that seed; a classic column (no seed) one run for all. Several complete runs
+    can match one (column, seed), e.g. copies of one run in two run folders: averaging them
+    would count that seed twice, so the latest finished run is kept and the others are named.
+    """
+    first = selector_of(column, spec.seeds[0])
+    if first.learned:
+        keep = pd.Series(False, index=results.index)
+        for seed in spec.seeds:
+            keep |= matching(results, selector_of(column, seed)) & (results["seed"] == seed)
+    else:
+        keep = matching(results, first)
     rows = results[keep]
     runs = rows[["seed", "run_dir", "finished"]].drop_duplicates("run_dir")
     runs = runs.sort_values(["seed", "finished", "run_dir"], na_position="first")
-    chosen = runs.drop_duplicates("seed", keep="last")["run_dir"]
+    chosen = runs.drop_duplicates("seed" if first.learned else None, keep="last")["run_dir"] if len(runs) else runs["run_dir"]
     ignored = sorted(set(runs["run_dir"]) - set(chosen))
-    return rows[rows["run_dir"].isin(chosen)], ignored
+    return rows[rows["run_dir"].isin(chosen)], ignored, first.learned
 
 
-def per_seed(rows: pd.DataFrame, metric: str) -> pd.DataFrame:
-    """seeds x ROWS: split means over shapes, and their Average (NaN unless all six exist)."""
+def per_seed(rows: pd.DataFrame, metric: str, splits: tuple[str, ...]) -> pd.DataFrame:
+    """seeds x (splits, Average): split means over shapes, and their Average (NaN unless all exist)."""
     means = rows.groupby(["seed", "split"])[metric].mean().unstack("split")
-    means = means.reindex(columns=list(SPLITS)).astype(float) * METRIC_SCALE[metric]
+    means = means.reindex(columns=list(splits)).astype(float) * METRIC_SCALE[metric]
     means[AVERAGE] = means.mean(axis=1, skipna=False)
     return means
 
 
 def aggregate(seeds: pd.DataFrame) -> pd.DataFrame:
-    """ROWS x (mean, std, n_seeds) over the seeds of one column."""
+    """rows x (mean, std, n_seeds) over the seeds of one column."""
     return pd.DataFrame({"mean": seeds.mean(), "std": seeds.std(ddof=1),
-                         "n_seeds": seeds.notna().sum()}).reindex(list(ROWS))
+                         "n_seeds": seeds.notna().sum()}).reindex(list(seeds.columns))
 
 
 def format_cell(mean: float, std: float, n_seeds: int) -> str:
@@ -183,8 +137,8 @@ def improvement(value: float, base: float, lower_is_better: bool) -> float:
     return 100.0 * gain / base
 
 
-def _format_improvement(value: float) -> str:
-    return MISSING if math.isnan(value) else f"{value:.{DECIMALS}f}%"
+def _format_improvement(value: float | None) -> str:
+    return MISSING if value is None or math.isnan(value) else f"{value:.{DECIMALS}f}%"
 
 
 def best_mask(means: pd.DataFrame, lower_is_better: bool) -> pd.DataFrame:
@@ -201,18 +155,19 @@ def _improvement_row(spec: TableSpec, averages: dict, lower: bool) -> dict[str, 
             for column in spec.columns}
 
 
-def _reference(spec: TableSpec) -> pd.DataFrame:
-    """ROWS x reference labels of the paper's RMSE for this table."""
-    columns = reference.RMSE.get(spec.name, {})
-    return pd.DataFrame({reference.PREFIX + label: values for label, values in columns.items()},
-                        index=list(ROWS))
+def _paper(spec: TableSpec) -> pd.DataFrame:
+    """(table rows) x "paper: LABEL" of the paper's RMSE, for the columns that have its numbers."""
+
+    index = [*SPLITS, AVERAGE]
+    frame = pd.DataFrame({PAPER_PREFIX + c.label: c.paper for c in (*spec.columns, *spec.references)
+                          if c.paper is not None}, index=index)
+    return frame.reindex(list(rows_of(spec)))
 
 
-def _reference_improvement(spec: TableSpec) -> dict[str, str]:
-    typed = reference.IMPROVEMENT.get(spec.name, {})
-    return {reference.PREFIX + label: (f"{typed[label]:.{DECIMALS}f}%" if label in typed
-                                       else NOT_APPLICABLE)
-            for label in reference.RMSE.get(spec.name, {})}
+def _paper_improvement(spec: TableSpec) -> dict[str, str]:
+    return {PAPER_PREFIX + c.label: (NOT_APPLICABLE if c.paper_improvement is None
+                                     else _format_improvement(c.paper_improvement))
+            for c in (*spec.columns, *spec.references) if c.paper is not None}
 
 
 def _long(stats: dict[str, pd.DataFrame], source: str) -> pd.DataFrame:
@@ -228,20 +183,21 @@ def _long(stats: dict[str, pd.DataFrame], source: str) -> pd.DataFrame:
 def build_metric(spec: TableSpec, column_rows: dict[str, pd.DataFrame], metric: str
                  ) -> MetricTable:
     """Text, bold mask and numbers of one metric of a table (RMSE also gets the paper's)."""
-    stats = {label: aggregate(per_seed(rows, metric)) for label, rows in column_rows.items()}
+    rows = list(rows_of(spec))
+    stats = {label: aggregate(per_seed(frame, metric, spec.rows)) for label, frame in column_rows.items()}
     means = pd.DataFrame({label: s["mean"] for label, s in stats.items()})
     text = pd.DataFrame({label: [format_cell(*s.loc[r, ["mean", "std", "n_seeds"]])
-                                 for r in ROWS] for label, s in stats.items()}, index=list(ROWS))
+                                 for r in rows] for label, s in stats.items()}, index=rows)
     bold = best_mask(means, LOWER_IS_BETTER[metric])
     numbers = [_long(stats, "ours")]
     if spec.improvement_row:
         text.loc[IMPROVEMENT] = pd.Series(_improvement_row(
             spec, means.loc[AVERAGE].to_dict(), LOWER_IS_BETTER[metric]))
-    if metric == "rmse":
-        paper = _reference(spec)
+    paper = _paper(spec)
+    if metric == "rmse" and not paper.empty:
         ref_text = paper.map(lambda v: f"{v:.{DECIMALS}f}")
         if spec.improvement_row:
-            ref_text.loc[IMPROVEMENT] = pd.Series(_reference_improvement(spec))
+            ref_text.loc[IMPROVEMENT] = pd.Series(_paper_improvement(spec))
         text = text.join(ref_text)
         numbers.append(_long({c: pd.DataFrame({"mean": paper[c], "std": np.nan, "n_seeds": 1})
                               for c in paper}, "paper"))
@@ -264,9 +220,9 @@ def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame]) -> pd.Da
     The test pairs test shapes (split, shape) on their RMSE averaged over seeds; the seed
     std of both Averages sits beside it so a reader can see whether a gain exceeds seed noise.
     """
-    shape_rmse = {label: rows.groupby(["split", "shape"])["rmse"].mean()
+    shape_rmse = {label: rows[rows["split"].isin(spec.rows)].groupby(["split", "shape"])["rmse"].mean()
                   for label, rows in column_rows.items()}
-    average = {label: aggregate(per_seed(rows, "rmse")).loc[AVERAGE]
+    average = {label: aggregate(per_seed(rows, "rmse", spec.rows)).loc[AVERAGE]
                for label, rows in column_rows.items()}
     records = []
     for column in (c for c in spec.columns if c.baseline):
@@ -282,20 +238,20 @@ def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame]) -> pd.Da
     return pd.DataFrame(records, columns=SIGNIFICANCE_COLUMNS)
 
 
-def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], seeds: list,
+def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool],
                   ignored: dict[str, list[str]]) -> list[str]:
     """What a reader needs to know about the empty or partial columns of a table."""
     lines = []
     for column in spec.columns:
-        present = set(column_rows[column.label]["seed"])
-        absent = [s for s in seeds if s not in present] if column.seeded else []
+        rows = column_rows[column.label]
+        present = set(rows["seed"])
+        absent = [s for s in spec.seeds if s not in present] if learned[column.label] else []
         if not present:
-            lines.append(f"{column.label}: no complete run ({_selector(column)})")
+            lines.append(f"{column.label}: no complete run ({' '.join(column.overrides) or 'the default run'})")
         elif absent:
             lines.append(f"{column.label}: seed(s) {', '.join(map(str, absent))} missing")
-        rows = column_rows[column.label]
         for run_dir, run in rows.groupby("run_dir"):
-            splits = [s for s in SPLITS if s not in set(run["split"])]
+            splits = [s for s in spec.rows if s not in set(run["split"])]
             if splits:
                 lines.append(f"{column.label}: run {run_dir} has no results for split(s) {', '.join(splits)}")
         if ignored[column.label]:
@@ -304,18 +260,16 @@ def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], seeds: 
     return lines
 
 
-def _selector(column: Column) -> str:
-    return ", ".join(f"{key}={value}" for key, value in column.select.items())
-
-
-def build_table(spec: TableSpec, results: pd.DataFrame, seeds: list) -> TableResult:
+def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf) -> TableResult:
     """All metrics, the significance tests and the missing list of one table."""
-    selected = {c.label: select_rows(results, c) for c in spec.columns}
-    column_rows = {label: rows for label, (rows, _) in selected.items()}
-    ignored = {label: dropped for label, (_, dropped) in selected.items()}
+    selected = {c.label: select_rows(results, spec, c, selector_of) for c in spec.columns}
+    column_rows = {label: rows for label, (rows, _, _) in selected.items()}
+    ignored = {label: dropped for label, (_, dropped, _) in selected.items()}
+    learned = {label: flag for label, (_, _, flag) in selected.items()}
     return TableResult(
         spec,
         {metric: build_metric(spec, column_rows, metric) for metric in METRICS},
         significance(spec, column_rows),
-        missing_lines(spec, column_rows, seeds, ignored),
+        {label: per_seed(rows, "rmse", spec.rows)[AVERAGE] for label, rows in column_rows.items()},
+        missing_lines(spec, column_rows, learned, ignored),
     )

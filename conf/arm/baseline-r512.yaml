@@ -1,4 +1,0 @@
-# @package _global_
-defaults:
-  - /experiment: baseline
-points_per_patch: 512

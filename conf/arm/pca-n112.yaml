@@ -1,4 +1,0 @@
-# @package _global_
-defaults:
-  - /experiment: pca
-neighbors: 112

@@ -1,0 +1,193 @@
+"""Table specs read from ``conf/table/NAME.yaml``, and the selector of each column's runs.
+
+A table file is the one source for its table (its columns, rows, seeds, caption and the paper's
+numbers), read here through Hydra exactly as the sweep composes it. A column's selector is
+what the runner records for the run its overrides define (``ablate.identity``): the group
+choices and the dotted settings, composed with the report's benchmark and budget. The report
+selects runs by comparing those records, never by looking at built objects.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from ablate.config import CONF_DIR, ConfigError, register_resolvers
+from ablate.identity import flat_settings, identity_inputs, selected_choices
+
+from .collect import SPLITS, canonical
+
+AVERAGE = "Average"
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column: its label, the overrides of its run, and what it is compared with."""
+
+    label: str
+    overrides: tuple[str, ...]
+    baseline: str | None = None  # label of the column it is tested against
+    paper: tuple[float, ...] | None = None  # the paper's RMSE: the six splits, then the Average
+    paper_improvement: float | None = None  # the paper's "improv." cell (%), if it prints one
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """A table: name (file stem), caption, columns, seeds, rows, and the paper's own columns."""
+
+    name: str
+    title: str
+    columns: tuple[Column, ...]
+    seeds: tuple[int, ...] = (0,)
+    rows: tuple[str, ...] = SPLITS  # splits, in order; the Average row follows
+    improvement_row: bool = False
+    references: tuple[Column, ...] = field(default=())  # paper-only columns (no overrides)
+
+
+@dataclass(frozen=True)
+class Selector:
+    """What the runs of one column (at one seed) recorded: choices and settings, and ``learned``."""
+
+    choices: dict
+    settings: dict  # dotted key -> JSON text of the value (how the report frames hold them)
+
+    @property
+    def learned(self) -> bool:
+        return self.settings.get("learned") == canonical(True)
+
+
+class TableConfig:
+    """Composes table files and column configs from ``conf/`` plus the given config dirs.
+
+    ``config_dirs`` are added to Hydra's search path, as ``hydra.searchpath`` does for a run,
+    so a user's table files and components in their own folder are found the same way.
+    """
+
+    def __init__(self, config_dirs: Sequence[Path] = ()):
+        self.config_dirs = [Path(d).resolve() for d in config_dirs]
+        for directory in self.config_dirs:
+            if not directory.is_dir():
+                raise ConfigError(f"config dir {directory} does not exist")
+        self._open = False
+
+    @contextmanager
+    def session(self):
+        """Keep Hydra initialised while composing many configs (each initialisation costs ~0.3 s)."""
+        if self._open:
+            yield
+            return
+        register_resolvers()
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            self._open = True
+            try:
+                yield
+            finally:
+                self._open = False
+
+    def _compose(self, overrides: list[str], hydra: bool = False):
+        searchpath = [f"hydra.searchpath=[{','.join(f'file://{d}' for d in self.config_dirs)}]"] if self.config_dirs else []
+        try:
+            return compose("config", overrides=[*searchpath, *overrides], return_hydra_config=hydra)
+        except (HydraException, OmegaConfBaseException) as err:
+            raise ConfigError(f"overrides {' '.join(overrides)}: {str(err).splitlines()[0]}") from None
+
+    def names(self) -> list[str]:
+        """Every table file's name, in conf/table/ and the config dirs' table/ folders."""
+        folders = [CONF_DIR / "table", *(d / "table" for d in self.config_dirs)]
+        return sorted({p.stem for folder in folders if folder.is_dir() for p in folder.glob("*.yaml")})
+
+    def table(self, name: str) -> TableSpec:
+        """The spec of ``table/NAME.yaml``; a malformed file is a ConfigError naming it and the key."""
+        with self.session():
+            node = self._compose([f"+table={name}"]).get("table")
+        where = f"table/{name}.yaml"
+        if not OmegaConf.is_config(node):
+            raise ConfigError(f"{where}: expected a `table:` section with title, seeds and columns")
+        raw = OmegaConf.to_container(node, resolve=True)
+        return parse_table(name, raw, where)
+
+    def selector(self, column: Column, data: str, budget: str, seed: int, extra: Sequence[str] = ()) -> Selector:
+        """What the runner records for the run of ``column`` on ``data``/``budget`` at ``seed``."""
+        overrides = [f"data={data}", f"budget={budget}", *extra, *column.overrides, f"seed={seed}"]
+        key = (tuple(self.config_dirs), *overrides)
+        if key not in _SELECTORS:
+            with self.session():
+                cfg = self._compose(overrides, hydra=True)
+            choices = selected_choices(dict(cfg.hydra.runtime.choices))
+            inputs = identity_inputs(cfg)
+            _SELECTORS[key] = Selector(choices, {k: canonical(v) for k, v in flat_settings(inputs).items()})
+        return _SELECTORS[key]
+
+
+# Composed selectors, per process: the config files do not change while a report is built.
+_SELECTORS: dict[tuple, Selector] = {}
+
+
+def parse_table(name: str, raw: dict, where: str) -> TableSpec:
+    """A TableSpec from a table file's ``table:`` mapping, or a ConfigError naming the key."""
+    def need(mapping: dict, key: str, kind, at: str):
+        value = mapping.get(key)
+        if not isinstance(value, kind):
+            raise ConfigError(f"{where}: {at}{key} = {value!r}: expected {getattr(kind, '__name__', kind)}")
+        return value
+
+    title = need(raw, "title", str, "table.")
+    seeds = tuple(need(raw, "seeds", list, "table."))
+    if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+        raise ConfigError(f"{where}: table.seeds = {list(seeds)}: expected a list of integers >= 0")
+    rows = tuple(str(r) for r in raw.get("rows") or SPLITS)
+    unknown = [r for r in rows if r not in SPLITS]
+    if unknown:
+        raise ConfigError(f"{where}: table.rows: unknown split(s) {unknown}; the splits are {', '.join(SPLITS)}")
+    columns = tuple(_column(c, i, where) for i, c in enumerate(need(raw, "columns", list, "table.")))
+    references = tuple(_column(c, i, where, reference=True)
+                       for i, c in enumerate(raw.get("references") or []))
+    labels = [c.label for c in (*columns, *references)]
+    twice = sorted({label for label in labels if labels.count(label) > 1})
+    if twice:
+        raise ConfigError(f"{where}: column label(s) {twice} appear more than once; labels must be unique")
+    for column in columns:
+        if column.baseline is not None and column.baseline not in {c.label for c in columns}:
+            raise ConfigError(f"{where}: column {column.label!r}: baseline {column.baseline!r} is not a column label")
+    if not columns:
+        raise ConfigError(f"{where}: table.columns is empty")
+    return TableSpec(name, title, columns, seeds, rows, bool(raw.get("improvement_row", False)), references)
+
+
+_COLUMN_KEYS = {"label", "overrides", "baseline", "paper", "paper_improvement"}
+
+
+def _column(raw, index: int, where: str, reference: bool = False) -> Column:
+    at = f"table.{'references' if reference else 'columns'}[{index}]"
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where}: {at} = {raw!r}: expected a mapping with label and overrides")
+    unknown = sorted(set(raw) - (_COLUMN_KEYS - ({"overrides", "baseline", "paper_improvement"} if reference else set())))
+    if unknown:
+        raise ConfigError(f"{where}: {at}: unknown key(s) {unknown}; a column has {', '.join(sorted(_COLUMN_KEYS))}")
+    label = raw.get("label")
+    if not isinstance(label, str) or not label:
+        raise ConfigError(f"{where}: {at}.label = {label!r}: expected a non-empty text")
+    overrides = raw.get("overrides", [])
+    if not reference and (not isinstance(overrides, list) or not all(isinstance(o, str) and "=" in o for o in overrides)):
+        raise ConfigError(f"{where}: {at}.overrides = {overrides!r}: expected a list of key=value overrides")
+    paper = raw.get("paper")
+    if paper is not None:
+        if not isinstance(paper, list) or len(paper) != len(SPLITS) + 1 or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in paper):
+            raise ConfigError(f"{where}: {at}.paper = {paper!r}: expected {len(SPLITS) + 1} numbers "
+                              f"(the splits {', '.join(SPLITS)}, then the Average)")
+        paper = tuple(float(v) for v in paper)
+    elif reference:
+        raise ConfigError(f"{where}: {at}.paper: a reference column needs the paper's numbers")
+    improvement = raw.get("paper_improvement")
+    if improvement is not None and (isinstance(improvement, bool) or not isinstance(improvement, (int, float))):
+        raise ConfigError(f"{where}: {at}.paper_improvement = {improvement!r}: expected a number (%)")
+    return Column(label, tuple(overrides), raw.get("baseline"), paper,
+                  None if improvement is None else float(improvement))

@@ -1,0 +1,83 @@
+"""Hydra sweeper for ``python -m ablate -m +table=NAME``: the jobs of a table, read from its file.
+
+A table file (``conf/table/NAME.yaml``) lists columns, each defined by the overrides of its run,
+and the seeds. The sweep runs every column at every seed (a classic column, which has no
+seed, once), crossed with any sweep given on the command line (``backbone.width=0.25,1``).
+Jobs that are one run (the same identity) are launched once. The launcher is Hydra's
+(``hydra/launcher``), so a table sweep runs in series, in parallel or on a cluster alike.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import OmegaConf
+
+from ablate.config import ConfigError
+from ablate.identity import run_id
+
+log = logging.getLogger(__name__)
+
+
+class TableSweeper(BasicSweeper):
+    """BasicSweeper whose jobs are the columns x seeds of the composed config's ``table``."""
+
+    def sweep(self, arguments: list[str]) -> Any:
+        assert self.config is not None and self.launcher is not None and self.hydra_context is not None
+        jobs = self.table_jobs(arguments)
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        size = self.max_batch_size or len(jobs)
+        returns = []
+        for start in range(0, len(jobs), size):
+            results = self.launcher.launch(jobs[start:start + size], initial_job_idx=start)
+            for result in results:
+                _ = result.return_value  # re-raises a job's exception, as BasicSweeper does
+            returns.append(results)
+        return returns
+
+    def table_jobs(self, arguments: list[str]) -> list[list[str]]:
+        """The override lists of every job, one per distinct run, in column order."""
+        table = self.config.get("table")
+        if not OmegaConf.is_config(table) or not table.get("columns"):
+            raise HydraException("hydra/sweeper=table sweeps a table: add +table=NAME (conf/table/NAME.yaml)")
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        given = parser.parse_overrides([*(f"{k}={v}" for k, v in (self.params or {}).items()), *arguments])
+        seeds = list(table.get("seeds") or [0])
+        jobs, seen = [], {}
+        for combination in self.split_arguments(given, None)[0]:
+            for column in table.columns:
+                overrides = [*combination, *column.overrides]
+                _refuse_clashes(combination, column)
+                for seed in seeds:
+                    job = [*overrides, f"seed={seed}"]
+                    cfg = self.hydra_context.config_loader.load_sweep_config(self.config, job)
+                    try:
+                        identity = run_id(cfg)
+                    except ConfigError as err:
+                        raise HydraException(f"table column {column.label!r}: {err}") from None
+                    if identity in seen:
+                        log.info("column %r, seed %s: the same run as %s, launched once", column.label, seed, seen[identity])
+                    else:
+                        seen[identity] = f"column {column.label!r}, seed {seed}"
+                        jobs.append(job)
+                    if not cfg.learned:
+                        break  # a classic estimator has no seed: one run serves every seed
+        return jobs
+
+
+def _refuse_clashes(arguments: list[str], column) -> None:
+    """A key set both on the command line and by a column would be ambiguous: refuse it."""
+    typed = {a.split("=", 1)[0].lstrip("+~") for a in arguments}
+    for override in column.overrides:
+        key = str(override).split("=", 1)[0].lstrip("+~")
+        if key in typed:
+            raise HydraException(f"{key} is set by the table's column {column.label!r}; remove it from the command line")
+    if "seed" in typed:
+        raise HydraException("a table sweep runs the seeds in table.seeds; set table.seeds=[...] instead of seed")
