@@ -10,8 +10,11 @@ defaults:
   - update: none
   - fit: jet
   - loss: deepfit
+  - logger: tensorboard     # csv, mlflow, wandb, none, or several: logger=[tensorboard,csv]
+  - callbacks: default
   - _self_
   - budget: cpu       # after _self_: a budget changes the training values set below
+  - override hydra/help: ablate
 
 name: baseline            # experiment name; set by each experiment file
 points_per_patch: 256     # r: neighbours per patch (the paper uses 256 and 512)

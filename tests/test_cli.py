@@ -74,12 +74,12 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
 
 def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
     sweep = tmp_path / "runs"
-    result = ablate("-m", "+table=ablation", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")
+    result = ablate("-m", "+table=table3", "table.seeds=[0]", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")
     assert result.returncode == 0, result.stderr
     assert len(list(sweep.rglob(runs.SUMMARY))) == 8
 
     out = tmp_path / "reports"
-    report = ablate("--runs", str(sweep), "--out", str(out), module="ablate.report")
+    report = ablate("--runs", str(sweep), "--out", str(out), "--table", "table3", module="ablate.report")
     assert report.returncode == 0, report.stderr
     cells = pd.read_csv(out / "table3.csv", keep_default_na=False, na_values=[""])
     ours = cells[cells["source"] == "ours"]
@@ -87,6 +87,6 @@ def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
     assert len(ours) == 8 * 7 * 3 and ours["mean"].notna().all()
 
     # A second sweep finds every run complete and trains nothing.
-    again = ablate("-m", "+table=ablation", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")
+    again = ablate("-m", "+table=table3", "table.seeds=[0]", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")
     assert again.returncode == 0
     assert again.stdout.count("is complete") + again.stderr.count("is complete") == 8

@@ -7,7 +7,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 # The configs every command composes (python -m ablate, the sweeps, the report).
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+CONF_DIR = Path(__file__).parent / "conf"  # the top-level conf/ (a link to it in a checkout)
 
 
 class ConfigError(ValueError):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -10,7 +11,6 @@ import hydra
 import lightning as L
 import numpy as np
 import torch
-from lightning.pytorch.callbacks import LearningRateMonitor
 from lightning.pytorch.loggers import TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
@@ -22,7 +22,7 @@ from ablate.config import ConfigError, validate
 from ablate.data.benchmark import ensure_benchmark
 from ablate.data.pcpnet import write_table
 from ablate.evaluation import evaluate_shapes, summarize
-from ablate.identity import flat_settings, identity_hash, identity_inputs
+from ablate.identity import flat_settings, identity_hash, identity_inputs, selected_choices
 from ablate.lit import NormalEstimationModule
 
 log = logging.getLogger(__name__)
@@ -118,11 +118,13 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
     trainer = hydra.utils.instantiate(
         cfg.trainer,
         default_root_dir=str(run_dir),
-        logger=TensorBoardLogger(save_dir=str(run_dir), name="tensorboard", version=""),
+        logger=_group(cfg, "logger", save_dir=str(run_dir)) or False,
         callbacks=[*checkpoint_callbacks(run_dir, identity, OmegaConf.select(cfg, "checkpoint.every_n_train_steps")),
-                   LearningRateMonitor(logging_interval="epoch")],
+                   *_group(cfg, "callbacks")],
         enable_checkpointing=True,
+        enable_progress_bar=OmegaConf.select(cfg, "trainer.enable_progress_bar", default=sys.stderr.isatty()),
     )
+    log_settings(trainer, summary)
     if module.trainable:
         train(trainer, module, datamodule, run_dir, resume)
 
@@ -143,6 +145,7 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
     summary["metrics"] = folder.write_metrics(per_shape)
 
     values = summarize(per_shape)
+    log_final(trainer, values)
     summary.update(
         status="complete",
         finished=runs.now(),
@@ -170,6 +173,48 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
     if trainer.global_step == 0:
         raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
+
+
+def _group(cfg: DictConfig, group: str, **kwargs) -> list:
+    """The objects of a config group of named entries (``logger``, ``callbacks``), built."""
+    built = []
+    for name, node in (cfg.get(group) or {}).items():
+        try:
+            built.append(hydra.utils.instantiate(node, **kwargs))
+        except Exception as err:  # noqa: BLE001 - a missing optional package, a bad key
+            cause = err.__cause__ or err
+            raise ConfigError(f"{group}.{name} ({node.get('_target_')}): {str(cause).splitlines()[0]}"
+                              + (f"; install it (pip install \"ablate[{name}]\") or choose another {group}"
+                                 if isinstance(cause, ModuleNotFoundError) else "")) from None
+    return built
+
+
+TEST_METRICS = [f"test/{m}" for m in ("rmse", "pgp5", "pgp10")]
+
+
+def log_settings(trainer: L.Trainer, summary: dict) -> None:
+    """Give every logger the run's choices and settings as hyper-parameters (hparams.yaml).
+
+    TensorBoard also learns the names of the final test metrics, so that its HParams view
+    compares runs by them once :func:`log_final` logs their values.
+    """
+    params = {**{f"choice/{k}": v for k, v in selected_choices(summary["choices"]).items()},
+              **summary["settings"], "seed": summary["seed"]}
+    for logger in trainer.loggers:
+        if isinstance(logger, TensorBoardLogger):
+            logger.log_hyperparams(params, {name: float("nan") for name in TEST_METRICS})
+        else:
+            logger.log_hyperparams(params)
+
+
+def log_final(trainer: L.Trainer, values: dict) -> None:
+    """Give every logger the run's final test metrics (Average and per-split RMSE)."""
+    metrics = {f"test/{metric}": value for metric, value in values["Average"].items()}
+    metrics.update({f"test/{split}/rmse": v["rmse"] for split, v in values.items() if split != "Average"})
+    for logger in trainer.loggers:
+        logger.log_metrics(metrics, step=trainer.global_step)
+        logger.save()
+        logger.finalize("success")
 
 
 def benchmark_identity(cfg: DictConfig, root: Path) -> dict:
@@ -201,6 +246,6 @@ def gather_predictions(batches: list[dict], datamodule) -> dict[str, np.ndarray]
 def write_normals(run_dir: Path, predicted: dict[str, np.ndarray], datamodule) -> None:
     """PCPNet's result layout: NAME.normals, one line per evaluated point, with NAME.pidx beside it."""
     out = run_dir / runs.NORMALS_DIR
-    for name, normals in tqdm(predicted.items(), desc="writing normals", leave=False):
+    for name, normals in tqdm(predicted.items(), desc="writing normals", leave=False, disable=None):
         write_table(out / f"{name}.normals", normals, "%.6f")
         write_table(out / f"{name}.pidx", datamodule.eval_indices(name)[:, None], "%d")

@@ -75,9 +75,10 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
     return inputs
 
 
-# Groups a report does not select by: it fixes the benchmark and the budget itself, and an
-# experiment or table name is a label (two experiments may state the same run).
-UNSELECTED_GROUPS = ("data", "budget", "experiment", "table")
+# Groups a report does not select by: it fixes the benchmark and the budget itself, an
+# experiment or table name is a label (two experiments may state the same run), and loggers
+# and callbacks only watch a run.
+UNSELECTED_GROUPS = ("data", "budget", "experiment", "table", "logger", "callbacks")
 
 
 def selected_choices(choices: dict[str, str | None]) -> dict[str, str | None]:

@@ -45,6 +45,14 @@ def test_topk_keeps_the_largest_weights_sorted():
         TopKSelection(0)
 
 
+def test_topk_at_test_time_only_fits_every_point_while_training():
+    w = torch.tensor([[0.1, 0.9, 0.2, 0.8]])
+    selection = TopKSelection(2, in_training=False)
+    assert selection.train()(w) is None  # training: all points, like NoSelection
+    assert selection.eval()(w).tolist() == [[1, 3]]  # validation and test: the top 2
+    assert TopKSelection(2).train()(w).tolist() == [[1, 3]]  # the paper's: in both
+
+
 def test_no_update_and_zero_initialised_update_leave_points_unchanged(quadric_patches):
     p, f = quadric_patches(2, 12), torch.randn(2, 12, 5)
     assert NoUpdate(feature_dim=5)(p, f) is p

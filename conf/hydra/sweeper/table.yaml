@@ -1,4 +1,4 @@
 # The jobs of a table sweep (+table=NAME): every column of conf/table/NAME.yaml at every seed of
-# its `table.seeds`, crossed with any sweep on the command line (ablate/sweep.py).
-_target_: ablate.sweep.TableSweeper
+# its `table.seeds`, crossed with any sweep on the command line (src/hydra_plugins/ablate_table_sweeper/).
+_target_: hydra_plugins.ablate_table_sweeper.table_sweeper.TableSweeper
 max_batch_size: null

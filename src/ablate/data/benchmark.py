@@ -166,7 +166,8 @@ def build_benchmark(
 
     clouds, lists = plan_benchmark(train, test, analytic, validation)
     pidx = np.random.default_rng(seed).choice(n_points, n_eval, replace=False).astype(np.int64)
-    for cloud in tqdm(clouds, desc=f"building {root.name}", unit="cloud", disable=not progress):
+    # disable=None: the bar shows on a terminal only, not in logs.
+    for cloud in tqdm(clouds, desc=f"building {root.name}", unit="cloud", disable=None if progress else True):
         if resume and _cloud_done(root, cloud.name):
             continue
         write_shape(root, make_cloud(cloud, shapes[cloud.shape], n_points, seed, pidx))

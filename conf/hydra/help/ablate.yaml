@@ -1,0 +1,25 @@
+# `ablate --help` (Hydra's help template; Hydra's own options: ablate --hydra-help).
+app_name: ablate
+header: |-
+  ablate: reproduce, ablate and extend learned normal estimation for point clouds
+  (DeepFit weights + dynamic top-k selection + point-wise update + n-jet fit).
+footer: |-
+  Examples:
+    ablate +experiment=full                       the paper's method on the built-in benchmark
+    ablate +experiment=topk k=50 data=meshes      DeepFit + top-k on the mesh benchmark
+    ablate -m +table=table3 data=meshes           sweep a table's runs (conf/table/table3.yaml)
+    python -m ablate.report                       tables from the run folders under runs/
+  Tab completion: eval "$$(ablate -sc install=bash)". Hydra's own options: ablate --hydra-help.
+  Run folders: runs/<data>/<budget>/<experiment>/<readable>-<identity>/ (README.md, "Run folders").
+template: |-
+  ${hydra.help.header}
+
+  Usage: ablate [group=option ...] [key=value ...]   (same as python -m ablate)
+
+  == Config groups (group=option) ==
+  $APP_CONFIG_GROUPS
+
+  == The composed config: override any key (key=value) ==
+  $CONFIG
+
+  ${hydra.help.footer}

@@ -1,0 +1,67 @@
+"""Table files: parsed into specs, malformed ones refused in one line naming the file and key."""
+
+from __future__ import annotations
+
+import pytest
+
+from ablate.config import ConfigError
+from ablate.report.spec import Column, TableConfig
+
+GOOD = {"label": "a", "overrides": ["+experiment=baseline"]}
+
+
+def write_table(tmp_path, body: str):
+    (tmp_path / "table").mkdir(exist_ok=True)
+    (tmp_path / "table" / "bad.yaml").write_text("# @package _global_\n" + body)
+    return TableConfig([tmp_path])
+
+
+def test_the_shipped_tables_parse():
+    config = TableConfig()
+    assert config.names() == ["table1", "table2", "table3", "table4", "table5"]
+    table3 = config.table("table3")
+    assert table3.seeds == (0, 1, 2) and table3.improvement_row
+    assert [c.baseline for c in table3.columns][:2] == [None, "256 baseline"]
+    assert config.table("table1").references[0].label == "HoughCNN"
+
+
+@pytest.mark.parametrize("body, message", [
+    ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [x=1], colour: red}]\n",
+     "table/bad.yaml: table.columns[0]: unknown key(s) ['colour']"),
+    ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [+experiment=baseline], baseline: z}]\n",
+     "table/bad.yaml: column 'a': baseline 'z' is not a column label"),
+    ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [+experiment=baseline], paper: [1, 2]}]\n",
+     "table/bad.yaml: table.columns[0].paper = [1, 2]: expected 7 numbers"),
+    ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [x=1]}, {label: a, overrides: [x=2]}]\n",
+     "table/bad.yaml: column label(s) ['a'] appear more than once"),
+    ("table:\n  title: t\n  seeds: [-1]\n  columns: [{label: a, overrides: [x=1]}]\n",
+     "table/bad.yaml: table.seeds = [-1]: expected a list of integers >= 0"),
+    ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: baseline}]\n",
+     "table/bad.yaml: table.columns[0].overrides = 'baseline': expected a list of key=value overrides"),
+    ("table:\n  seeds: [0]\n  columns: []\n", "table/bad.yaml: table.title = None: expected str"),
+    ("title: t\n", "table/bad.yaml: expected a `table:` section"),
+])
+def test_malformed_table_files_are_refused_in_one_line(tmp_path, body, message):
+    with pytest.raises(ConfigError) as err:
+        write_table(tmp_path, body).table("bad")
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+def test_an_unknown_table_or_a_bad_column_override_is_named():
+    config = TableConfig()
+    with pytest.raises(ConfigError, match="overrides \\+table=nope: .*table/nope"):
+        config.table("nope")
+    with pytest.raises(ConfigError, match="weighting=softmax"):
+        config.selector(Column("x", ("+experiment=baseline", "weighting=softmax")), "procedural", "cpu", 0)
+
+
+def test_selector_is_what_the_runner_records():
+    config = TableConfig()
+    topk = config.selector(Column("x", ("+experiment=topk", "k=30")), "meshes", "cpu", 1)
+    assert topk.choices["selection"] == "topk" and topk.settings["selection.k"] == "30"
+    assert topk.settings["datamodule.seed"] == "1" and topk.learned
+    # k on a run that selects nothing is not one of its settings (it is the same run).
+    base = config.selector(Column("x", ("+experiment=baseline", "k=30")), "meshes", "cpu", 1)
+    assert "selection.k" not in base.settings
+    assert base == config.selector(Column("y", ("+experiment=baseline",)), "meshes", "cpu", 1)
+    assert not config.selector(Column("p", ("+experiment=pca",)), "meshes", "cpu", 0).learned

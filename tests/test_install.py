@@ -1,0 +1,42 @@
+"""A non-editable install runs: the configs and the table sweeper ship inside the wheel."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import subprocess
+import sys
+import venv
+
+import pytest
+
+from support import REPO
+
+
+@pytest.mark.skipif(importlib.util.find_spec("setuptools") is None, reason="building a wheel needs setuptools")
+def test_wheel_installed_elsewhere_runs_the_console_script(tiny_data, tmp_path):
+    wheels = tmp_path / "wheels"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(REPO),
+                    "-w", str(wheels)], check=True, capture_output=True, timeout=300)
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, system_site_packages=True, with_pip=False)  # torch & co. from this environment
+    python = env_dir / "bin" / "python"
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+                    str(next(wheels.glob("*.whl")))], check=True, capture_output=True, timeout=300)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    script = env_dir / "bin" / "ablate"
+    found = subprocess.run([str(python), "-c", "import ablate, ablate.config as c; print(ablate.__file__, c.CONF_DIR)"],
+                           cwd=elsewhere, capture_output=True, text=True, env=env, check=True).stdout
+    assert str(env_dir) in found and str(REPO) not in found  # the installed copy, not the checkout
+    help_text = subprocess.run([str(script), "--help"], cwd=elsewhere, capture_output=True, text=True, env=env).stdout
+    assert help_text.startswith("ablate: reproduce, ablate and extend") and "table: table1, table2" in help_text
+    result = subprocess.run([str(script), "-m", "+table=table1", "table.seeds=[0]", "budget=smoke", *tiny_data,
+                             "+experiment=pca", "hydra.sweep.dir=runs"],
+                            cwd=elsewhere, capture_output=True, text=True, env=env, timeout=600)
+    assert result.returncode != 0 and "experiment is set by the table's column" in result.stderr
+    result = subprocess.run([str(script), "+experiment=pca", "budget=smoke", *tiny_data, "hydra.run.dir=run"],
+                            cwd=elsewhere, capture_output=True, text=True, env=env, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert (elsewhere / "run" / "summary.json").is_file()
