@@ -61,6 +61,7 @@ def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_p
     overrides = ["budget=smoke", *small_data]
     first = run(overrides, tmp_path)
     first_metrics = (tmp_path / runs.METRICS).read_bytes()
+    first_logs = {p.name for p in (tmp_path / "tensorboard").glob("events.out.tfevents.*")}
     assert run(overrides, tmp_path) is None  # complete: skipped
     seen = {}
     original_fit = L.Trainer.fit
@@ -74,7 +75,8 @@ def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_p
     assert seen["ckpt_path"] is None  # not resumed from the finished checkpoint: trained again
     assert again["config_hash"] == first["config_hash"] and again["started"] >= first["started"]
     assert (tmp_path / runs.METRICS).read_bytes() == first_metrics  # the same seed trains the same network
-    assert len(list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))) == 1  # the old log went with it
+    logs = {p.name for p in (tmp_path / "tensorboard").glob("events.out.tfevents.*")}
+    assert logs and not logs & first_logs  # the old logs went with it
 
 
 def test_another_config_never_uses_a_run_folder(small_data, tmp_path):

@@ -52,31 +52,39 @@ def read_sources(runs_dir: Path | None, from_csv: Path | None) -> tuple[pd.DataF
     if runs_dir is not None:
         results, status = load_runs(Path(runs_dir))
         frames.append(results), statuses.append(status)
-        described.append(f"run folders under {runs_dir}")
+        described.append(f"run folders under {runs_dir} ({_counted(results)})")
     if from_csv is not None:
         results, status = read_results_csv(Path(from_csv))
         if frames:
             known = set(statuses[0]["run_dir"])
             results, status = results[~results["run_dir"].isin(known)], status[~status["run_dir"].isin(known)]
         frames.append(results), statuses.append(status)
-        described.append(f"{from_csv} (failed runs are not recorded in it)")
+        described.append(f"{from_csv} ({_counted(results)}; failed runs are not recorded in it)")
     status = pd.concat([s for s in statuses if len(s)], ignore_index=True) if any(len(s) for s in statuses) else statuses[0]
     return ordered([f for f in frames if len(f)]), status, " and ".join(described)
 
 
+def _counted(results: pd.DataFrame) -> str:
+    """'28 complete runs, commits 21cb92f' of a results frame."""
+    commits = sorted({str(c)[:7] for c in results.drop_duplicates("run_dir")["git_commit"].dropna()})
+    return f"{results['run_dir'].nunique()} complete runs" + (f", commits {', '.join(commits)}" if commits else "")
+
+
 def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budget: str | None = None,
                  from_csv: Path | None = None, tables: list[str] | None = None,
-                 config_dirs: list[Path] = (), overrides: list[str] = ()) -> Report:
+                 config_dirs: list[Path] = (), overrides: list[str] = (), note: str | None = None) -> Report:
     """Read the runs (and/or a results.csv), build the tables and write all report files.
 
     tables: names of table files (default: all of conf/table/ and the config dirs' table/);
     config_dirs: added to Hydra's search path (a user's own tables and components);
-    overrides: applied to every column's config (as they were to the sweep's command line).
+    overrides: applied to every column's config (as they were to the sweep's command line);
+    note: a line for the provenance (e.g. where the runs come from).
     """
     if runs_dir is None and from_csv is None:
         runs_dir = Path("runs")
     results, status, source = read_sources(runs_dir, from_csv)
-    data, budget, note = choose_benchmark(status, data, budget)
+    data, budget, chosen = choose_benchmark(status, data, budget)
+    note = "; ".join(n for n in (note, chosen) if n) or None
     results = filter_benchmark(results, data, budget)
     status = filter_benchmark(status, data, budget, keep_unknown=True)
     config = TableConfig(config_dirs)

@@ -28,6 +28,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="a table file's name (repeatable; default: every table)")
     parser.add_argument("--config-dir", type=Path, action="append", default=[],
                         help="a config folder added to the search path (repeatable)")
+    parser.add_argument("--note", default=None, help="a line for the report's provenance")
     parser.add_argument("--override", action="append", default=[], metavar="KEY=VALUE",
                         help="an override the sweep was given, applied to every column (repeatable)")
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
@@ -45,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
             return refuse(f"{source} does not exist")
     try:
         report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
-                              args.config_dir, args.override)
+                              args.config_dir, args.override, args.note)
     except (OSError, ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv or table file
         return refuse(str(exc))
     print(report.summary())
