@@ -90,3 +90,22 @@ def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
     again = ablate("-m", "+table=table3", "table.seeds=[0]", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")
     assert again.returncode == 0
     assert again.stdout.count("is complete") + again.stderr.count("is complete") == 8
+
+
+def test_a_table_column_that_cannot_compose_is_named_by_the_sweep_and_the_report(tmp_path):
+    (tmp_path / "conf" / "table").mkdir(parents=True)
+    (tmp_path / "conf" / "table" / "typo.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\n"
+        "table:\n  title: typo\n  seeds: [0]\n  columns:\n    - {label: mine, overrides: [+experiment=baselin]}\n")
+    sweep = ablate("-m", "+table=typo", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", f"hydra.sweep.dir={tmp_path / 'runs'}")
+    assert sweep.returncode == 1 and "Traceback" not in sweep.stderr
+    assert sweep.stderr.splitlines()[0] == "table column 'mine' (+experiment=baselin): In 'config': Could not find 'experiment/baselin'"
+    assert not (tmp_path / "runs").exists()  # refused before any job
+    clash = ablate("-m", "+table=table1", "k=10", f"hydra.sweep.dir={tmp_path / 'runs'}")
+    assert clash.stderr.splitlines()[0] == "k is set by the table's column 'Ours 256'; remove it from the command line"
+    (tmp_path / "empty").mkdir()
+    report = ablate("--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "out"), "--config-dir", str(tmp_path / "conf"),
+                    "--table", "typo", module="ablate.report")
+    assert report.returncode == 2
+    assert report.stderr.strip() == ("ablate.report: table/typo.yaml: column 'mine': overrides data=procedural budget=cpu "
+                                     "+experiment=baselin seed=0: In 'config': Could not find 'experiment/baselin'")

@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from ablate.atomic import atomic_write_text
+from ablate.config import ConfigError
 
 from .collect import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv
 from .figures import write_figure
@@ -91,12 +92,17 @@ def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budg
     if data is None or budget is None:  # no run to report: every column stays empty
         data, budget = data or "procedural", budget or "cpu"
 
-    def selector_of(column, seed):
-        return config.selector(column, data, budget, seed, overrides)
+    def selectors(spec):
+        def selector_of(column, seed):
+            try:
+                return config.selector(column, data, budget, seed, overrides)
+            except ConfigError as err:
+                raise ConfigError(f"table/{spec.name}.yaml: column {column.label!r}: {err}") from None
+        return selector_of
 
     with config.session():
         specs = [config.table(name) for name in (tables or config.names())]
-        built = [build_table(spec, results, selector_of) for spec in specs]
+        built = [build_table(spec, results, selectors(spec)) for spec in specs]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     prov = provenance(results, status, source, note)

@@ -15,7 +15,7 @@ from typing import Any
 
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from hydra.errors import HydraException
+from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf import OmegaConf
 
 from ablate.config import ConfigError
@@ -46,7 +46,7 @@ class TableSweeper(BasicSweeper):
         """The override lists of every job, one per distinct run, in column order."""
         table = self.config.get("table")
         if not OmegaConf.is_config(table) or not table.get("columns"):
-            raise HydraException("hydra/sweeper=table sweeps a table: add +table=NAME (conf/table/NAME.yaml)")
+            raise ConfigCompositionException("hydra/sweeper=table sweeps a table: add +table=NAME (conf/table/NAME.yaml)")
         parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
         given = parser.parse_overrides([*(f"{k}={v}" for k, v in (self.params or {}).items()), *arguments])
         seeds = list(table.get("seeds") or [0])
@@ -57,11 +57,11 @@ class TableSweeper(BasicSweeper):
                 _refuse_clashes(combination, column)
                 for seed in seeds:
                     job = [*overrides, f"seed={seed}"]
-                    cfg = self.hydra_context.config_loader.load_sweep_config(self.config, job)
                     try:
+                        cfg = self.hydra_context.config_loader.load_sweep_config(self.config, job)
                         identity = run_id(cfg)
-                    except ConfigError as err:
-                        raise HydraException(f"table column {column.label!r}: {err}") from None
+                    except (HydraException, ConfigError) as err:
+                        raise ConfigCompositionException(f"table column {column.label!r} ({' '.join(column.overrides)}): {err}") from None
                     if identity in seen:
                         log.info("column %r, seed %s: the same run as %s, launched once", column.label, seed, seen[identity])
                     else:
@@ -78,6 +78,6 @@ def _refuse_clashes(arguments: list[str], column) -> None:
     for override in column.overrides:
         key = str(override).split("=", 1)[0].lstrip("+~")
         if key in typed:
-            raise HydraException(f"{key} is set by the table's column {column.label!r}; remove it from the command line")
+            raise ConfigCompositionException(f"{key} is set by the table's column {column.label!r}; remove it from the command line")
     if "seed" in typed:
-        raise HydraException("a table sweep runs the seeds in table.seeds; set table.seeds=[...] instead of seed")
+        raise ConfigCompositionException("a table sweep runs the seeds in table.seeds; set table.seeds=[...] instead of seed")
