@@ -31,8 +31,16 @@ def test_tensorboard_and_csv_get_settings_and_final_metrics(tiny_data, tmp_path)
 
 
 def test_no_logger(tiny_data, tmp_path):
-    summary = run(["+experiment=pca", "budget=smoke", *tiny_data, "logger=none"], tmp_path)
+    # A learned run: its learning-rate monitor (callbacks=default) is dropped, not a failure.
+    summary = run(["budget=smoke", *tiny_data, "logger=none"], tmp_path)
     assert summary["status"] == "complete" and not (tmp_path / "tensorboard").exists()
+
+
+def test_a_callback_that_is_not_one_is_one_line(tiny_data, tmp_path):
+    with pytest.raises(ConfigError, match=r"^callbacks: OrderedDict is not a Lightning Callback"):
+        run(["budget=smoke", *tiny_data, "+callbacks.odd._target_=collections.OrderedDict"], tmp_path / "odd")
+    with pytest.raises(ConfigError, match=r"^callbacks.bad \(no.such.Callback\): No module named 'no'"):
+        run(["budget=smoke", *tiny_data, "+callbacks.bad._target_=no.such.Callback"], tmp_path / "bad")
 
 
 @pytest.mark.skipif(importlib.util.find_spec("wandb") is not None, reason="wandb is installed")

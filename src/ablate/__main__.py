@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import warnings
 from pathlib import Path
 
 import hydra
@@ -14,6 +13,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from ablate.config import CONF_DIR, register_resolvers
+from ablate.console import quiet_console
 
 register_resolvers()
 log = logging.getLogger("ablate")
@@ -28,6 +28,13 @@ def main(cfg: DictConfig) -> float:
 
     quiet_console()
     hydra_cfg = HydraConfig.get()
+    table = hydra_cfg.runtime.choices.get("table")
+    if table is not None and (hydra_cfg.mode != RunMode.MULTIRUN or "TableSweeper" not in str(hydra_cfg.sweeper.get("_target_"))):
+        # Without -m, or from a file that does not select the table sweeper, +table=NAME would
+        # quietly run the default experiment once.
+        print(f"error: +table={table} is a sweep of the table's columns: run it with -m, from a table file with "
+              "`defaults: [override /hydra/sweeper: table]` and `# @package _global_` first", file=sys.stderr)
+        sys.exit(2)
     run_dir = Path(hydra_cfg.runtime.output_dir)
     # What Hydra writes to .hydra/ itself (hydra.output_subdir is null): written by the runner
     # only once the folder is known to be this run's, so a refused run changes nothing in it.
@@ -49,22 +56,15 @@ def main(cfg: DictConfig) -> float:
     return float(summary["average"]["rmse"])
 
 
-def quiet_console() -> None:
-    """Each log line once, without Lightning's advertising tips or its dependencies' deprecation notes.
+def cli() -> None:
+    """The ``ablate`` console script: ``ablate predict ...`` (ablate.predict), else one run or a sweep."""
+    if len(sys.argv) > 1 and sys.argv[1] == "predict":
+        from ablate import predict
 
-    The `lightning` package gives its logger a console handler of its own, and the logger also
-    propagates to Hydra's handlers (console and the run's log file): each line would show twice.
-    The deprecations are in Lightning's and torch's own calls (e.g. torch's LeafSpec, called by
-    Lightning's _pytree), not in anything a user can change.
-    """
-    lightning_log = logging.getLogger("lightning")
-    for handler in list(lightning_log.handlers):
-        lightning_log.removeHandler(handler)
-    for handler in logging.getLogger().handlers:
-        handler.addFilter(lambda record: not str(record.msg).startswith("💡 Tip"))
-    for category in (DeprecationWarning, FutureWarning):
-        warnings.filterwarnings("ignore", category=category, module=r"(lightning|torch|lightning_utilities)\.")
-    warnings.filterwarnings("ignore", message=r".*LeafSpec.* is deprecated")
+        sys.argv = [f"{sys.argv[0]} predict", *sys.argv[2:]]
+        predict.main()
+    else:
+        main()
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ import hydra
 import lightning as L
 import numpy as np
 import torch
+from lightning.pytorch.callbacks import Callback, LearningRateMonitor
 from lightning.pytorch.loggers import TensorBoardLogger
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
@@ -115,12 +116,20 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
             "lower it, or set null to evaluate every .pidx point"
         )
 
+    loggers = _group(cfg, "logger", save_dir=str(run_dir))
+    callbacks = _group(cfg, "callbacks")
+    strays = [type(c).__name__ for c in callbacks if not isinstance(c, Callback)]
+    if strays:
+        raise ConfigError(f"callbacks: {', '.join(strays)} is not a Lightning Callback; give callbacks.NAME._target_ "
+                          "a lightning.pytorch.callbacks.Callback subclass")
+    if not loggers:  # a learning-rate monitor has nowhere to log to: Lightning would refuse the run
+        callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]
     trainer = hydra.utils.instantiate(
         cfg.trainer,
         default_root_dir=str(run_dir),
-        logger=_group(cfg, "logger", save_dir=str(run_dir)) or False,
+        logger=loggers or False,
         callbacks=[*checkpoint_callbacks(run_dir, identity, OmegaConf.select(cfg, "checkpoint.every_n_train_steps")),
-                   *_group(cfg, "callbacks")],
+                   *callbacks],
         enable_checkpointing=True,
         enable_progress_bar=OmegaConf.select(cfg, "trainer.enable_progress_bar", default=sys.stderr.isatty()),
     )
@@ -175,6 +184,9 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
         raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
 
 
+OPTIONAL_LOGGERS = ("mlflow", "wandb")  # the loggers with an extra of their own in pyproject.toml
+
+
 def _group(cfg: DictConfig, group: str, **kwargs) -> list:
     """The objects of a config group of named entries (``logger``, ``callbacks``), built."""
     built = []
@@ -182,10 +194,15 @@ def _group(cfg: DictConfig, group: str, **kwargs) -> list:
         try:
             built.append(hydra.utils.instantiate(node, **kwargs))
         except Exception as err:  # noqa: BLE001 - a missing optional package, a bad key
-            cause = err.__cause__ or err
-            raise ConfigError(f"{group}.{name} ({node.get('_target_')}): {str(cause).splitlines()[0]}"
-                              + (f"; install it (pip install \"ablate[{name}]\") or choose another {group}"
-                                 if isinstance(cause, ModuleNotFoundError) else "")) from None
+            cause = err
+            while cause.__cause__ is not None:  # Hydra wraps the error that says what is wrong
+                cause = cause.__cause__
+            reason = (str(cause).splitlines() or [type(cause).__name__])[0]
+            hint = ""
+            if isinstance(cause, ModuleNotFoundError):
+                hint = (f"; install it (pip install \"ablate[{name}]\") or choose another logger" if name in OPTIONAL_LOGGERS
+                        else "; is its module on PYTHONPATH?")
+            raise ConfigError(f"{group}.{name} ({node.get('_target_')}): {reason}{hint}") from None
     return built
 
 

@@ -105,6 +105,17 @@ def flat_settings(inputs: dict[str, Any]) -> dict[str, Any]:
     return flat
 
 
+# Where a benchmark lies and whether it shows progress do not change it.
+_BENCHMARK_PLACE = ("root", "mesh_dir", "progress")
+
+
+def benchmark_id(inputs: dict[str, Any]) -> str:
+    """A short hash of the benchmark a run was tested on (its data settings, without paths):
+    runs of one data name built with other points, shapes or seeds never share a table."""
+    data = {k: v for k, v in (inputs.get("data") or {}).items() if k not in _BENCHMARK_PLACE}
+    return identity_hash({"data": data})
+
+
 def identity_hash(inputs: dict[str, Any]) -> str:
     """Short, stable hash of identity inputs."""
     blob = json.dumps(inputs, sort_keys=True, default=str).encode()

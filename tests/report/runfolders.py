@@ -8,12 +8,11 @@ non-tied differences).
 from __future__ import annotations
 
 import json
-import zlib
 from pathlib import Path
 
 import pandas as pd
 
-from ablate.identity import flat_settings, identity_inputs
+from ablate.identity import flat_settings, identity_hash, identity_inputs
 from ablate.report.collect import SPLITS
 from ablate.runs import RunFolder
 from support import compose_run
@@ -32,14 +31,15 @@ def write_run(root: Path, rel: str, overrides: list[str], seed: int, level: floa
     run.mkdir(parents=True)
     cfg, choices = compose_run([f"data={'meshes' if data == 'other' else data}", f"budget={budget}",
                                 *overrides, f"seed={seed}"])
+    inputs = identity_inputs(cfg)
     summary = {
         "status": status, "error": error, "experiment": cfg.name,
-        "config_hash": f"{zlib.crc32(rel.encode()):010x}", "git_commit": "c0ffee", "seed": seed,
+        "config_hash": identity_hash(inputs), "identity": inputs, "git_commit": "c0ffee", "seed": seed,
         "started": "2025-01-01T00:00:00", "finished": "2025-01-01T01:00:00", "machine": {},
         "budget": budget, "data": {"name": data, "root": "/data", "builder_version": "1",
                                    "seed": 0},
         "choices": {k: v for k, v in choices.items() if not k.startswith("hydra")},
-        "settings": flat_settings(identity_inputs(cfg)), "splits": {}, "average": {},
+        "settings": flat_settings(inputs), "splits": {}, "average": {},
     }
     if status == "complete":
         rows = [{"split": split, "shape": f"{shape}_{split}",

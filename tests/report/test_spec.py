@@ -12,7 +12,8 @@ GOOD = {"label": "a", "overrides": ["+experiment=baseline"]}
 
 def write_table(tmp_path, body: str):
     (tmp_path / "table").mkdir(exist_ok=True)
-    (tmp_path / "table" / "bad.yaml").write_text("# @package _global_\n" + body)
+    header = "" if body.startswith("#") else "# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\n"
+    (tmp_path / "table" / "bad.yaml").write_text(header + body)
     return TableConfig([tmp_path])
 
 
@@ -35,11 +36,23 @@ def test_the_shipped_tables_parse():
     ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [x=1]}, {label: a, overrides: [x=2]}]\n",
      "table/bad.yaml: column label(s) ['a'] appear more than once"),
     ("table:\n  title: t\n  seeds: [-1]\n  columns: [{label: a, overrides: [x=1]}]\n",
-     "table/bad.yaml: table.seeds = [-1]: expected a list of integers >= 0"),
+     "table/bad.yaml: table.seeds = [-1]: expected a non-empty list of integers >= 0"),
     ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: baseline}]\n",
      "table/bad.yaml: table.columns[0].overrides = 'baseline': expected a list of key=value overrides"),
     ("table:\n  seeds: [0]\n  columns: []\n", "table/bad.yaml: table.title = None: expected str"),
     ("title: t\n", "table/bad.yaml: expected a `table:` section"),
+    ("# no package line\ndefaults:\n  - override /hydra/sweeper: table\ntable:\n  title: t\n",
+     "overrides +table=bad: In 'table/bad': Could not override 'hydra/sweeper@table.hydra.sweeper'"),
+    ("# @package _global_\ntable:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: []}]\n",
+     "table/bad.yaml: a table file starts with `# @package _global_` and has `defaults: [override /hydra/sweeper: table]`"),
+    ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [+experiment=baseline, seed=5]}]\n",
+     "table/bad.yaml: table.columns[0].overrides sets seed; the table's seeds are table.seeds"),
+    ("table:\n  title: t\n  seeds: [0, 0]\n  columns: [{label: a, overrides: []}]\n",
+     "table/bad.yaml: table.seeds = [0, 0]: a seed appears twice"),
+    ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [], baseline: a}]\n",
+     "table/bad.yaml: column 'a' is its own baseline"),
+    ("table:\n  title: ${oops}\n  seeds: [0]\n  columns: [{label: a, overrides: []}]\n",
+     "table/bad.yaml: Interpolation key 'oops' not found"),
 ])
 def test_malformed_table_files_are_refused_in_one_line(tmp_path, body, message):
     with pytest.raises(ConfigError) as err:

@@ -83,7 +83,7 @@ def _read_lines(path: Path) -> list[str]:
         raise PCPNetFormatError(f"{path}: cannot read as text ({err})") from None
 
 
-def _parse_table(path: Path, ncols: int, dtype: type) -> np.ndarray:
+def parse_table(path: Path, ncols: int, dtype: type) -> np.ndarray:
     """Parse a whitespace-separated text table with ``ncols`` numbers per non-blank line.
 
     Returns (rows, ncols) float64 or int64 (``ncols == 1`` gives (rows,)). Raises
@@ -137,9 +137,9 @@ def _line_of(path: Path, row: int) -> int:
 
 def _parse_shape(root: Path, name: str) -> PointCloud:
     xyz = root / f"{name}.xyz"
-    points = _parse_table(xyz, 3, np.float64)
+    points = parse_table(xyz, 3, np.float64)
     normals_path = root / f"{name}.normals"
-    normals = _parse_table(normals_path, 3, np.float64)
+    normals = parse_table(normals_path, 3, np.float64)
     n = len(points)
     if len(normals) != n:
         raise PCPNetFormatError(f"{normals_path}: expected {n} normals (one per point of {xyz.name}), got {len(normals)}")
@@ -150,7 +150,7 @@ def _parse_shape(root: Path, name: str) -> PointCloud:
             "(no direction to score against); fix or drop that point"
         )
     pidx_path = root / f"{name}.pidx"
-    pidx = _parse_table(pidx_path, 1, np.int64)
+    pidx = parse_table(pidx_path, 1, np.int64)
     out = (pidx < 0) | (pidx >= n)
     if out.any():
         bad = int(np.argmax(out))
@@ -169,7 +169,7 @@ def _parse_shape(root: Path, name: str) -> PointCloud:
     curv_path = root / f"{name}.curv"
     curv = None
     if curv_path.exists():
-        curv = _parse_table(curv_path, 2, np.float64)
+        curv = parse_table(curv_path, 2, np.float64)
         if len(curv) != n:
             raise PCPNetFormatError(f"{curv_path}: expected {n} rows (one per point of {xyz.name}), got {len(curv)}")
         curv = curv.astype(np.float32)

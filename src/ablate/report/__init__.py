@@ -16,10 +16,10 @@ import pandas as pd
 from ablate.atomic import atomic_write_text
 from ablate.config import ConfigError
 
-from .collect import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv
+from .collect import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv, single_variant
 from .figures import write_figure
 from .render import failed_lines, provenance, write_readme, write_table
-from .spec import TableConfig
+from .spec import TableConfig, override_key
 from .tables import TableResult, build_table
 
 __all__ = ["Report", "build_report"]
@@ -71,6 +71,17 @@ def _counted(results: pd.DataFrame) -> str:
     return f"{results['run_dir'].nunique()} complete runs" + (f", commits {', '.join(commits)}" if commits else "")
 
 
+def _refuse_clashes(specs, overrides) -> None:
+    """An override that a column also sets would put another run under the column's label."""
+    given = {override_key(o) for o in overrides}
+    for spec in specs:
+        for column in spec.columns:
+            clash = given & {override_key(o) for o in column.overrides}
+            if clash:
+                raise ConfigError(f"--override {', '.join(sorted(clash))}: set by column {column.label!r} of "
+                                  f"table/{spec.name}.yaml; report that table without it")
+
+
 def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budget: str | None = None,
                  from_csv: Path | None = None, tables: list[str] | None = None,
                  config_dirs: list[Path] = (), overrides: list[str] = (), note: str | None = None) -> Report:
@@ -85,9 +96,10 @@ def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budg
         runs_dir = Path("runs")
     results, status, source = read_sources(runs_dir, from_csv)
     data, budget, chosen = choose_benchmark(status, data, budget)
-    note = "; ".join(n for n in (note, chosen) if n) or None
     results = filter_benchmark(results, data, budget)
     status = filter_benchmark(status, data, budget, keep_unknown=True)
+    results, status, variant = single_variant(results, status)
+    note = "; ".join(n for n in (note, chosen, variant) if n) or None
     config = TableConfig(config_dirs)
     if data is None or budget is None:  # no run to report: every column stays empty
         data, budget = data or "procedural", budget or "cpu"
@@ -102,7 +114,10 @@ def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budg
 
     with config.session():
         specs = [config.table(name) for name in (tables or config.names())]
+        _refuse_clashes(specs, overrides)
         built = [build_table(spec, results, selectors(spec)) for spec in specs]
+    if overrides:
+        note = "; ".join(n for n in (note, f"every column composed with {' '.join(overrides)}") if n)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     prov = provenance(results, status, source, note)

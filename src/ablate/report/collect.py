@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.identity import selected_choices
+from ablate.identity import benchmark_id, flat_settings, identity_hash, selected_choices
 from ablate.runs import RunFolderError, check_metrics, read_metrics
 
 SPLITS = ("None", "0.00125", "0.006", "0.012", "Gradient", "Stripes")
@@ -25,8 +25,10 @@ SPLIT_LABELS = {"None": "No noise", "0.00125": "Low noise (σ=0.00125)", "0.006"
 METRICS = ("rmse", "pgp5", "pgp10")
 # run_shapes: the rows the run's metrics.csv holds (one per test shape), so that a results.csv
 # cut at a line boundary still shows which run lost rows.
+# data_id: the benchmark's settings without paths (ablate.identity.benchmark_id), so that runs
+# on two variants of one data name are never pooled.
 CONFIG_COLUMNS = (
-    "run_dir", "experiment", "budget", "data", "builder_version", "data_seed",
+    "run_dir", "experiment", "budget", "data", "data_id", "builder_version", "data_seed",
     "seed", "config_hash", "git_commit", "finished", "run_shapes",
 )
 SHAPE_COLUMNS = ("split", "shape", *METRICS, "n_points")
@@ -39,7 +41,7 @@ STATUS_COLUMNS = (*CONFIG_COLUMNS, "status", "error")
 # Columns that must stay text when read back from CSV: "None" is a split name, not a missing
 # value, "0.00125" is a split name, not a float, and a hash like "1234e567" is not a number.
 TEXT_COLUMNS = (
-    "run_dir", "experiment", "budget", "data", "builder_version",
+    "run_dir", "experiment", "budget", "data", "data_id", "builder_version",
     "config_hash", "git_commit", "finished", "split", "shape",
 )
 _RUN_MARKERS = ("summary.json", "metrics.csv", ".hydra")
@@ -71,11 +73,13 @@ def _config(summary: dict, run_dir: str) -> dict:
     """The configuration columns of one run, from its summary (absent keys become None)."""
     data = summary.get("data") or {}
     metrics = summary.get("metrics")
+    identity = summary.get("identity")
     return {
         "run_dir": run_dir,
         "experiment": summary.get("experiment"),
         "budget": summary.get("budget"),
         "data": data.get("name"),
+        "data_id": benchmark_id(identity) if isinstance(identity, dict) else None,
         "builder_version": data.get("builder_version"),
         "data_seed": data.get("seed"),
         "seed": summary.get("seed"),
@@ -121,6 +125,10 @@ def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
               "error": error}
     if status != "complete":
         return record, None
+    edited = _inconsistency(summary)
+    if edited:
+        record.update(status="malformed", error=f"summary.json edited or damaged: {edited}; run it again (force=true)")
+        return record, None
     try:
         metrics = read_metrics(run_dir, summary)
     except RunFolderError as exc:
@@ -129,6 +137,24 @@ def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
     config = {key: record[key] for key in CONFIG_COLUMNS}
     selection = selection_columns(summary)
     return record, metrics.assign(**config, **selection)[[*CONFIG_COLUMNS, *selection, *SHAPE_COLUMNS]]
+
+
+def _inconsistency(summary: dict) -> str | None:
+    """What in a complete run's summary disagrees with its recorded identity, if anything.
+
+    The identity hash, the settings a table selects by and the seed are all recorded from one
+    source, the identity inputs: an edit to any of them alone shows here.
+    """
+    identity = summary.get("identity")
+    if not isinstance(identity, dict):
+        return "no identity inputs"
+    if identity_hash(identity) != summary.get("config_hash"):
+        return f"its identity inputs do not hash to its config_hash {summary.get('config_hash')}"
+    if flat_settings(identity) != summary.get("settings"):
+        return "its settings are not those of its identity inputs"
+    if identity.get("learned") and identity.get("seed") != summary.get("seed"):
+        return f"its seed {summary.get('seed')} is not its identity's {identity.get('seed')}"
+    return None
 
 
 def load_runs(runs_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -238,6 +264,29 @@ def choose_benchmark(frame: pd.DataFrame, data: str | None, budget: str | None
         note = (f"several benchmarks/budgets present; reporting {chosen[0]}/{chosen[1]} "
                 f"({counts.iloc[0]} runs), left out: {others} (choose with --data/--budget)")
     return chosen[0], chosen[1], note
+
+
+def single_variant(results: pd.DataFrame, status: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame, str | None]:
+    """(results, status, note) of the benchmark variant (data_id) with most complete runs.
+
+    Runs of one data name on other points, shapes or seeds are not the same benchmark: their
+    per-shape numbers cannot be averaged or paired with the others, so they are left out, and
+    the note says which runs and how to report them.
+    """
+    runs = results.drop_duplicates("run_dir")
+    counts = runs.groupby("data_id", dropna=False).size().sort_values(ascending=False, kind="stable")
+    if len(counts) <= 1:
+        return results, status, None
+    chosen = counts.index[0]
+
+    def same(frame: pd.DataFrame) -> pd.Series:
+        return frame["data_id"].isna() if pd.isna(chosen) else frame["data_id"].eq(chosen)
+
+    left = sorted(runs.loc[~same(runs), "run_dir"])
+    keep = same(results)
+    note = (f"runs on {len(counts)} variants of benchmark {runs['data'].iloc[0]} (other points, shapes or seeds); "
+            f"reported the {counts.iloc[0]} runs of variant {chosen}, left out {', '.join(left)}")
+    return results[keep], status[~status["run_dir"].isin(left)], note
 
 
 def filter_benchmark(frame: pd.DataFrame, data: str | None, budget: str | None,

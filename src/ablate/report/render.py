@@ -14,7 +14,7 @@ from ablate.atomic import atomic_write_text
 from ablate.runs import git_commit
 
 from .collect import SPLIT_LABELS
-from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, TableResult
+from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, PARTIAL, TableResult
 
 # pdflatex reads UTF-8, but these marks are safer as LaTeX's own spellings (σ has no glyph in
 # LaTeX's default text fonts).
@@ -105,7 +105,8 @@ def to_markdown(text: pd.DataFrame, bold: pd.DataFrame | None) -> str:
     """A Markdown table of display strings, bold where ``bold`` is True."""
     if bold is not None:
         text = text.where(~bold, "**" + text + "**")
-    return text.to_markdown(stralign="right")
+    # disable_numparse: tabulate would print the text "13.10" as the number 13.1.
+    return text.to_markdown(stralign="right", disable_numparse=True)
 
 
 def significance_text(frame: pd.DataFrame) -> pd.DataFrame:
@@ -129,12 +130,13 @@ def table_markdown(result: TableResult, prov: Provenance) -> str:
     parts = [f"# {result.spec.title}", "", "\n".join(f"> {line}  " for line in prov.lines), "",
              "Bold: best of our columns per row. Columns prefixed `paper:` are the paper's "
              "reported RMSE, for reference only. Cells: mean ± std over seeds (one seed: the "
-             "value); — = no results.", ""]
+             f"value); {PARTIAL} = fewer seeds than the table's ({', '.join(map(str, result.spec.seeds))}); "
+             "— = no results.", ""]
     for metric, table in result.metrics.items():
         parts += [f"## {METRIC_TITLES[metric]}", "", to_markdown(labelled(table.text), labelled(table.bold)), ""]
     if not result.significance.empty:
         parts += ["## Significance (RMSE)", "", SIGNIFICANCE_NOTE, "",
-                  significance_text(result.significance).to_markdown(stralign="right"), ""]
+                  significance_text(result.significance).to_markdown(stralign="right", disable_numparse=True), ""]
     parts += ["## Missing", "", _list(result.missing, "Nothing missing."), ""]
     return "\n".join(parts)
 

@@ -14,6 +14,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
 from omegaconf import OmegaConf
@@ -95,7 +96,7 @@ class TableConfig:
         searchpath = [f"hydra.searchpath=[{','.join(f'file://{d}' for d in self.config_dirs)}]"] if self.config_dirs else []
         try:
             return compose("config", overrides=[*searchpath, *overrides], return_hydra_config=hydra)
-        except (HydraException, OmegaConfBaseException) as err:
+        except (HydraException, OmegaConfBaseException, yaml.YAMLError) as err:
             raise ConfigError(f"overrides {' '.join(overrides)}: {str(err).splitlines()[0]}") from None
 
     def names(self) -> list[str]:
@@ -106,12 +107,8 @@ class TableConfig:
     def table(self, name: str) -> TableSpec:
         """The spec of ``table/NAME.yaml``; a malformed file is a ConfigError naming it and the key."""
         with self.session():
-            node = self._compose([f"+table={name}"]).get("table")
-        where = f"table/{name}.yaml"
-        if not OmegaConf.is_config(node):
-            raise ConfigError(f"{where}: expected a `table:` section with title, seeds and columns")
-        raw = OmegaConf.to_container(node, resolve=True)
-        return parse_table(name, raw, where)
+            cfg = self._compose([f"+table={name}"], hydra=True)
+        return table_spec(name, cfg)
 
     def selector(self, column: Column, data: str, budget: str, seed: int, extra: Sequence[str] = ()) -> Selector:
         """What the runner records for the run of ``column`` on ``data``/``budget`` at ``seed``."""
@@ -130,6 +127,23 @@ class TableConfig:
 _SELECTORS: dict[tuple, Selector] = {}
 
 
+def table_spec(name: str, cfg) -> TableSpec:
+    """The spec of the table a config composed with ``+table=NAME`` holds (the sweep's and the report's)."""
+    where = f"table/{name}.yaml"
+    node = cfg.get("table")
+    if not OmegaConf.is_config(node):
+        raise ConfigError(f"{where}: expected a `table:` section with title, seeds and columns "
+                          "(and `# @package _global_` as the file's first line)")
+    if OmegaConf.select(cfg, "hydra.sweeper._target_", default="").rsplit(".", 1)[-1] != "TableSweeper":
+        raise ConfigError(f"{where}: a table file starts with `# @package _global_` and has "
+                          "`defaults: [override /hydra/sweeper: table]`, so that `-m +table=NAME` sweeps its columns")
+    try:
+        raw = OmegaConf.to_container(node, resolve=True)
+    except OmegaConfBaseException as err:
+        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
+    return parse_table(name, raw, where)
+
+
 def parse_table(name: str, raw: dict, where: str) -> TableSpec:
     """A TableSpec from a table file's ``table:`` mapping, or a ConfigError naming the key."""
     def need(mapping: dict, key: str, kind, at: str):
@@ -141,7 +155,9 @@ def parse_table(name: str, raw: dict, where: str) -> TableSpec:
     title = need(raw, "title", str, "table.")
     seeds = tuple(need(raw, "seeds", list, "table."))
     if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
-        raise ConfigError(f"{where}: table.seeds = {list(seeds)}: expected a list of integers >= 0")
+        raise ConfigError(f"{where}: table.seeds = {list(seeds)}: expected a non-empty list of integers >= 0")
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"{where}: table.seeds = {list(seeds)}: a seed appears twice")
     rows = tuple(str(r) for r in raw.get("rows") or SPLITS)
     unknown = [r for r in rows if r not in SPLITS]
     if unknown:
@@ -156,9 +172,16 @@ def parse_table(name: str, raw: dict, where: str) -> TableSpec:
     for column in columns:
         if column.baseline is not None and column.baseline not in {c.label for c in columns}:
             raise ConfigError(f"{where}: column {column.label!r}: baseline {column.baseline!r} is not a column label")
+        if column.baseline == column.label:
+            raise ConfigError(f"{where}: column {column.label!r} is its own baseline; name another column")
     if not columns:
         raise ConfigError(f"{where}: table.columns is empty")
     return TableSpec(name, title, columns, seeds, rows, bool(raw.get("improvement_row", False)), references)
+
+
+def override_key(override: str) -> str:
+    """The key an override sets: ``+experiment=topk`` -> ``experiment``, ``~k`` -> ``k``."""
+    return str(override).split("=", 1)[0].lstrip("+~")
 
 
 _COLUMN_KEYS = {"label", "overrides", "baseline", "paper", "paper_improvement"}
@@ -174,9 +197,13 @@ def _column(raw, index: int, where: str, reference: bool = False) -> Column:
     label = raw.get("label")
     if not isinstance(label, str) or not label:
         raise ConfigError(f"{where}: {at}.label = {label!r}: expected a non-empty text")
-    overrides = raw.get("overrides", [])
+    overrides = raw.get("overrides")
     if not reference and (not isinstance(overrides, list) or not all(isinstance(o, str) and "=" in o for o in overrides)):
-        raise ConfigError(f"{where}: {at}.overrides = {overrides!r}: expected a list of key=value overrides")
+        raise ConfigError(f"{where}: {at}.overrides = {overrides!r}: expected a list of key=value overrides "
+                          "([] for the default run)")
+    for key in ("seed", "table"):
+        if key in {override_key(o) for o in overrides or []}:
+            raise ConfigError(f"{where}: {at}.overrides sets {key}; the table's seeds are table.seeds")
     paper = raw.get("paper")
     if paper is not None:
         if not isinstance(paper, list) or len(paper) != len(SPLITS) + 1 or not all(
@@ -189,5 +216,5 @@ def _column(raw, index: int, where: str, reference: bool = False) -> Column:
     improvement = raw.get("paper_improvement")
     if improvement is not None and (isinstance(improvement, bool) or not isinstance(improvement, (int, float))):
         raise ConfigError(f"{where}: {at}.paper_improvement = {improvement!r}: expected a number (%)")
-    return Column(label, tuple(overrides), raw.get("baseline"), paper,
+    return Column(label, tuple(overrides or ()), raw.get("baseline"), paper,
                   None if improvement is None else float(improvement))

@@ -120,13 +120,19 @@ def aggregate(seeds: pd.DataFrame) -> pd.DataFrame:
                          "n_seeds": seeds.notna().sum()}).reindex(list(seeds.columns))
 
 
-def format_cell(mean: float, std: float, n_seeds: int) -> str:
-    """'5.33' for one seed, '5.00 ± 1.41' for several, the missing mark for none."""
+# Marks a cell over fewer seeds than its table's: it is not yet the number the table promises.
+PARTIAL = "*"
+
+
+def format_cell(mean: float, std: float, n_seeds: int, expected: int = 1) -> str:
+    """'5.33' for one seed, '5.00 ± 1.41' for several, the missing mark for none; a cell with
+    fewer than ``expected`` seeds gets the PARTIAL mark ('5.33*')."""
     if n_seeds == 0 or math.isnan(mean):
         return MISSING
+    mark = PARTIAL if n_seeds < expected else ""
     if n_seeds == 1:
-        return f"{mean:.{DECIMALS}f}"
-    return f"{mean:.{DECIMALS}f} ± {std:.{DECIMALS}f}"
+        return f"{mean:.{DECIMALS}f}{mark}"
+    return f"{mean:.{DECIMALS}f} ± {std:.{DECIMALS}f}{mark}"
 
 
 def improvement(value: float, base: float, lower_is_better: bool) -> float:
@@ -180,13 +186,14 @@ def _long(stats: dict[str, pd.DataFrame], source: str) -> pd.DataFrame:
                                                  "n_seeds"]]
 
 
-def build_metric(spec: TableSpec, column_rows: dict[str, pd.DataFrame], metric: str
-                 ) -> MetricTable:
+def build_metric(spec: TableSpec, column_rows: dict[str, pd.DataFrame], metric: str,
+                 learned: dict[str, bool]) -> MetricTable:
     """Text, bold mask and numbers of one metric of a table (RMSE also gets the paper's)."""
     rows = list(rows_of(spec))
     stats = {label: aggregate(per_seed(frame, metric, spec.rows)) for label, frame in column_rows.items()}
     means = pd.DataFrame({label: s["mean"] for label, s in stats.items()})
-    text = pd.DataFrame({label: [format_cell(*s.loc[r, ["mean", "std", "n_seeds"]])
+    expected = {label: len(spec.seeds) if learned[label] else 1 for label in stats}
+    text = pd.DataFrame({label: [format_cell(*s.loc[r, ["mean", "std", "n_seeds"]], expected[label])
                                  for r in rows] for label, s in stats.items()}, index=rows)
     bold = best_mask(means, LOWER_IS_BETTER[metric])
     numbers = [_long(stats, "ours")]
@@ -268,7 +275,7 @@ def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf)
     learned = {label: flag for label, (_, _, flag) in selected.items()}
     return TableResult(
         spec,
-        {metric: build_metric(spec, column_rows, metric) for metric in METRICS},
+        {metric: build_metric(spec, column_rows, metric, learned) for metric in METRICS},
         significance(spec, column_rows),
         {label: per_seed(rows, "rmse", spec.rows)[AVERAGE] for label, rows in column_rows.items()},
         missing_lines(spec, column_rows, learned, ignored),

@@ -44,18 +44,23 @@ class TableSweeper(BasicSweeper):
 
     def table_jobs(self, arguments: list[str]) -> list[list[str]]:
         """The override lists of every job, one per distinct run, in column order."""
-        table = self.config.get("table")
-        if not OmegaConf.is_config(table) or not table.get("columns"):
+        from ablate.report.spec import table_spec  # Hydra imports every plugin at start-up: keep this light
+
+        name = OmegaConf.select(self.config, "hydra.runtime.choices.table")
+        if name is None:
             raise ConfigCompositionException("hydra/sweeper=table sweeps a table: add +table=NAME (conf/table/NAME.yaml)")
+        try:  # checked as the report checks it, before anything runs
+            spec = table_spec(name, self.config)
+        except ConfigError as err:
+            raise ConfigCompositionException(str(err)) from None
         parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
         given = parser.parse_overrides([*(f"{k}={v}" for k, v in (self.params or {}).items()), *arguments])
-        seeds = list(table.get("seeds") or [0])
         jobs, seen = [], {}
         for combination in self.split_arguments(given, None)[0]:
-            for column in table.columns:
+            for column in spec.columns:
                 overrides = [*combination, *column.overrides]
                 _refuse_clashes(combination, column)
-                for seed in seeds:
+                for seed in spec.seeds:
                     job = [*overrides, f"seed={seed}"]
                     try:
                         cfg = self.hydra_context.config_loader.load_sweep_config(self.config, job)
@@ -74,9 +79,11 @@ class TableSweeper(BasicSweeper):
 
 def _refuse_clashes(arguments: list[str], column) -> None:
     """A key set both on the command line and by a column would be ambiguous: refuse it."""
-    typed = {a.split("=", 1)[0].lstrip("+~") for a in arguments}
+    from ablate.report.spec import override_key
+
+    typed = {override_key(a) for a in arguments}
     for override in column.overrides:
-        key = str(override).split("=", 1)[0].lstrip("+~")
+        key = override_key(override)
         if key in typed:
             raise ConfigCompositionException(f"{key} is set by the table's column {column.label!r}; remove it from the command line")
     if "seed" in typed:

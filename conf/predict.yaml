@@ -1,0 +1,17 @@
+# `ablate predict run=RUN_DIR input=FILE output=FILE` (also python -m ablate.predict): a normal
+# for every point of any cloud, from a trained run folder or, with no run, a classic method.
+run: null          # a complete run folder (its resolved_config.yaml and checkpoints/last.ckpt)
+input: ???         # .xyz .pts .ply .npy .npz .las .laz (ablate/data/clouds.py)
+output: ???        # .normals (PCPNet), .ply (x y z nx ny nz) or .npy, by extension
+method: null       # with no run: pca or jet
+neighbors: 18      # classic methods: neighbours besides the point (CGAL's k)
+jet_order: 2       # classic jet: the n-jet order
+chunk: 512         # patches per batch: memory stays the same whatever the cloud's size
+defaults:
+  - override hydra/job_logging: stdout
+  - override hydra/hydra_logging: disabled
+  - _self_
+hydra:
+  run:
+    dir: .
+  output_subdir: null

@@ -1,0 +1,151 @@
+"""Point clouds from and normals to the files people have, chosen by extension.
+
+Readers: PCPNet ``.xyz`` and ``.pts`` (text, x y z per line; a leading count line and extra
+columns are allowed in ``.pts``), ``.ply`` (ASCII or binary, with or without faces, through
+plyfile), ``.npy`` / ``.npz`` (an (N, 3) array), ``.las`` / ``.laz`` (through laspy, an
+optional extra). Writers: ``.normals`` (PCPNet's layout), ``.ply`` (x y z nx ny nz, binary),
+``.npy`` ((N, 3) float32). Every malformed file is a CloudFormatError of one line naming it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ablate.atomic import atomic_write
+from ablate.data.pcpnet import PCPNetFormatError, parse_table, write_table
+
+READ_SUFFIXES = (".xyz", ".pts", ".ply", ".npy", ".npz", ".las", ".laz")
+WRITE_SUFFIXES = (".normals", ".ply", ".npy")
+
+
+class CloudFormatError(ValueError):
+    """A point-cloud file that cannot be read; the message names the file and what is wrong."""
+
+
+def read_cloud(path: str | Path) -> np.ndarray:
+    """The points (N, 3) float64 of a point-cloud file; N >= 1, every coordinate finite."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in READ_SUFFIXES:
+        raise CloudFormatError(f"{path}: unknown point-cloud format {suffix or '(no extension)'}; "
+                               f"expected one of {', '.join(READ_SUFFIXES)}")
+    if not path.is_file():
+        raise CloudFormatError(f"{path}: no such file")
+    reader = {".xyz": _read_xyz, ".pts": _read_pts, ".ply": _read_ply, ".npy": _read_npy, ".npz": _read_npz,
+              ".las": _read_las, ".laz": _read_las}[suffix]
+    points = np.asarray(reader(path), dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+        raise CloudFormatError(f"{path}: expected an (N, 3) array of points with N >= 1, got shape {points.shape}")
+    bad = ~np.isfinite(points).all(axis=1)
+    if bad.any():
+        raise CloudFormatError(f"{path}: point {int(np.argmax(bad))} (0-based) is not finite "
+                               f"({int(bad.sum())} such points); remove them first")
+    return points
+
+
+def _read_xyz(path: Path) -> np.ndarray:
+    try:
+        return parse_table(path, 3, float)
+    except PCPNetFormatError as err:
+        raise CloudFormatError(str(err)) from None
+
+
+def _read_pts(path: Path) -> np.ndarray:
+    """x y z [more columns] per line, optionally after a line with the point count."""
+    try:
+        lines = [line.split() for line in path.read_text(encoding="utf-8", errors="strict").splitlines()]
+    except UnicodeDecodeError:
+        raise CloudFormatError(f"{path}: not a text file (a .pts file holds x y z per line)") from None
+    lines = [(number, fields) for number, fields in enumerate(lines, 1) if fields]
+    if lines and len(lines[0][1]) == 1:  # a leading count line
+        count = lines[0][1][0]
+        if not count.isdigit() or int(count) != len(lines) - 1:
+            raise CloudFormatError(f"{path}:{lines[0][0]}: a count line ({count!r}) that is not the number of points "
+                                   f"({len(lines) - 1}) that follow")
+        lines = lines[1:]
+    points = np.empty((len(lines), 3))
+    for row, (number, fields) in enumerate(lines):
+        try:
+            if len(fields) < 3:
+                raise ValueError
+            points[row] = [float(v) for v in fields[:3]]
+        except ValueError:
+            raise CloudFormatError(f"{path}:{number}: expected x y z (numbers), got {' '.join(fields)[:60]!r}") from None
+    return points
+
+
+def _read_ply(path: Path) -> np.ndarray:
+    from plyfile import PlyData, PlyHeaderParseError, PlyElementParseError
+
+    try:
+        ply = PlyData.read(str(path))
+    except (PlyHeaderParseError, PlyElementParseError, ValueError, EOFError, UnicodeDecodeError) as err:
+        raise CloudFormatError(f"{path}: not a readable PLY file ({str(err).splitlines()[0] if str(err) else type(err).__name__})") from None
+    if "vertex" not in ply:
+        raise CloudFormatError(f"{path}: PLY file without a 'vertex' element")
+    vertex = ply["vertex"]
+    missing = [axis for axis in "xyz" if axis not in vertex.data.dtype.names]
+    if missing:
+        raise CloudFormatError(f"{path}: PLY vertices lack the propert{'ies' if len(missing) > 1 else 'y'} "
+                               f"{', '.join(missing)}")
+    return np.stack([vertex[axis] for axis in "xyz"], axis=1)
+
+
+def _read_npy(path: Path) -> np.ndarray:
+    try:
+        return np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as err:
+        raise CloudFormatError(f"{path}: not a readable .npy array ({str(err).splitlines()[0]})") from None
+
+
+def _read_npz(path: Path) -> np.ndarray:
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            names = list(archive.files)
+            if len(names) == 1:
+                return archive[names[0]]
+            for name in ("points", "xyz", "pos"):
+                if name in names:
+                    return archive[name]
+    except (ValueError, OSError, EOFError) as err:
+        raise CloudFormatError(f"{path}: not a readable .npz archive ({str(err).splitlines()[0]})") from None
+    raise CloudFormatError(f"{path}: .npz with arrays {names}: expected one array, or one named points, xyz or pos")
+
+
+def _read_las(path: Path) -> np.ndarray:
+    try:
+        import laspy
+    except ImportError:
+        raise CloudFormatError(f"{path}: reading {path.suffix} needs laspy: pip install \"ablate[las]\"") from None
+    try:
+        las = laspy.read(str(path))
+    except Exception as err:  # noqa: BLE001 - laspy raises its own and lazrs' errors
+        raise CloudFormatError(f"{path}: not a readable {path.suffix} file ({str(err).splitlines()[0]})") from None
+    return np.stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)], axis=1)
+
+
+def write_normals(path: str | Path, points: np.ndarray, normals: np.ndarray) -> None:
+    """Write normals (N, 3) by extension: .normals (text, PCPNet), .ply (with the points), .npy."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in WRITE_SUFFIXES:
+        raise CloudFormatError(f"{path}: cannot write {suffix or '(no extension)'}; expected one of "
+                               f"{', '.join(WRITE_SUFFIXES)}")
+    normals = np.asarray(normals, dtype=np.float32)
+    if suffix == ".normals":
+        write_table(path, normals, "%.6f")
+    elif suffix == ".npy":
+        atomic_write(path, lambda f: np.save(f, normals))
+    else:
+        from plyfile import PlyData, PlyElement
+
+        vertex = np.empty(len(points), dtype=[(n, "f4") for n in ("x", "y", "z", "nx", "ny", "nz")])
+        for i, name in enumerate("xyz"):
+            vertex[name] = points[:, i]
+            vertex["n" + name] = normals[:, i]
+        atomic_write(path, lambda f: PlyData([PlyElement.describe(vertex, "vertex")]).write(f))
+
+
+__all__ = ["CloudFormatError", "read_cloud", "write_normals", "READ_SUFFIXES", "WRITE_SUFFIXES"]

@@ -1,0 +1,99 @@
+"""``ablate predict run=RUN_DIR input=FILE output=FILE``: a normal for every point of any cloud.
+
+The normals of a trained run are computed exactly as its evaluation computes them (the same
+patches, the same estimator, the same frame back to the cloud), in batches of ``chunk``
+patches taken along the cloud's Morton order, so memory does not grow with the cloud.
+``method=pca|jet neighbors=K jet_order=N`` needs no run: the classic path of Table 1.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from tqdm import tqdm
+
+from ablate.config import CONF_DIR, ConfigError, register_resolvers
+from ablate.console import quiet_console
+
+register_resolvers()
+log = logging.getLogger("ablate.predict")
+
+
+@torch.no_grad()
+def learned_normals(points: np.ndarray, module, r: int, chunk: int = 512, progress: bool = True) -> np.ndarray:
+    """Unoriented normals (N, 3) float32 of every point of ``points`` (N, 3) from a trained module."""
+    from ablate.data.patches import PatchExtractor, to_world
+
+    if len(points) < r:
+        raise ConfigError(f"the cloud has {len(points)} points, but the model's patches need r={r}")
+    extractor = PatchExtractor(points)
+    normals = np.empty((len(points), 3), dtype=np.float32)
+    with tqdm(total=len(points), unit="pt", unit_scale=True, desc="normals", disable=None if progress else True) as bar:
+        for start in range(0, len(points), chunk):
+            query = extractor.spatial_order[start:start + chunk]
+            patches = extractor.extract(query, r)
+            out = module.estimator(patches.points)
+            normals[query] = to_world(out.normal.float(), patches.rotation).numpy()
+            bar.update(len(query))
+    return normals
+
+
+def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
+    """(points, normals, what computed them) for the predict config."""
+    from ablate.classic import estimate_normals
+    from ablate.data.clouds import read_cloud
+
+    if cfg.run is None and cfg.method is None:
+        raise ConfigError("give run=RUN_DIR (a trained run folder) or method=pca|jet (a classic estimator)")
+    if cfg.run is not None and cfg.method is not None:
+        raise ConfigError(f"run={cfg.run} and method={cfg.method}: give one of them")
+    chunk = cfg.chunk
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ConfigError(f"chunk={chunk!r}: expected an integer >= 1 (patches per batch)")
+    points = read_cloud(cfg.input)
+    if cfg.run is not None:
+        from ablate.trained import load_run
+
+        trained = load_run(cfg.run)
+        return points, learned_normals(points, trained.module, trained.points_per_patch, chunk), (
+            f"run {trained.run_dir} (identity {trained.identity})")
+    if cfg.method not in ("pca", "jet"):
+        raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
+    for key, low in (("neighbors", 1), ("jet_order", 1)):
+        value = cfg[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(f"{key}={value!r}: expected an integer >= {low}")
+    if not 1 <= cfg.jet_order <= 4:
+        raise ConfigError(f"jet_order={cfg.jet_order}: the jet order must be 1, 2, 3 or 4")
+    if cfg.neighbors + 1 > len(points):
+        raise ConfigError(f"neighbors={cfg.neighbors}: the cloud has only {len(points)} points")
+    normals = estimate_normals(points, cfg.method, neighbors=cfg.neighbors, order=cfg.jet_order)
+    return points, normals, f"{cfg.method} with {cfg.neighbors} neighbours" + (
+        f", order {cfg.jet_order}" if cfg.method == "jet" else "")
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="predict", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    from ablate.data.clouds import CloudFormatError, write_normals
+    from ablate.runs import RunFolderError
+
+    quiet_console()
+    start = time.perf_counter()
+    try:
+        points, normals, source = predict(cfg)
+        write_normals(Path(cfg.output), points, normals)
+    except (ConfigError, CloudFormatError, RunFolderError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    log.info("%d normals from %s -> %s (%.1f s)", len(points), source, cfg.output, time.perf_counter() - start)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""A trained run folder as a ready estimator: its config, its checked weights, where they came from.
+
+Used wherever a trained run is applied outside its own training: ``ablate predict`` on any
+cloud. Only a complete run is used, and only with the checkpoint its own identity stamped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from ablate import runs
+from ablate.checkpoints import LAST, resume_point
+from ablate.lit import NormalEstimationModule
+
+
+@dataclass
+class TrainedRun:
+    """A complete run's module (eval mode), its config, identity and checkpoint digest."""
+
+    run_dir: Path
+    cfg: DictConfig
+    module: NormalEstimationModule
+    identity: str
+    checkpoint_sha256: str
+
+    @property
+    def points_per_patch(self) -> int:
+        return int(self.cfg.points_per_patch)
+
+
+def load_run(run_dir: str | Path) -> TrainedRun:
+    """The trained module of a complete run folder; RunFolderError (one line) for anything else."""
+    run_dir = Path(run_dir)
+    summary = runs.read_summary(run_dir)
+    if summary is None:
+        raise runs.RunFolderError(f"{run_dir}: not a run folder (no readable {runs.SUMMARY}); pass the folder of a trained run")
+    if summary.get("status") != "complete":
+        raise runs.RunFolderError(f"{run_dir}: the run is {summary.get('status')}, not complete; finish it first "
+                                  "(run its command again)")
+    config = run_dir / "resolved_config.yaml"
+    if not config.is_file():
+        raise runs.RunFolderError(f"{run_dir}: resolved_config.yaml is missing; the run folder is incomplete")
+    cfg = OmegaConf.load(config)
+    identity = summary.get("config_hash")
+    module = NormalEstimationModule.from_config(cfg)
+    digest = ""
+    if module.trainable:
+        found = resume_point(run_dir, identity)  # CRC and identity stamp checked, one-line errors
+        if found is None:
+            raise runs.RunFolderError(f"{run_dir / LAST}: missing; a learned run needs its checkpoint")
+        data = found[0].read_bytes()
+        digest = hashlib.sha256(data).hexdigest()
+        checkpoint = torch.load(found[0], map_location="cpu", weights_only=False)
+        module.load_state_dict(checkpoint["state_dict"])
+    module.eval()
+    return TrainedRun(run_dir, cfg, module, identity, digest)

@@ -1,0 +1,75 @@
+"""``ablate predict``: the normals a trained run's evaluation computes, for any cloud file."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from ablate import runs
+from ablate.classic import estimate_normals
+from ablate.predict import predict
+from support import REPO, run
+
+
+@pytest.fixture(scope="module")
+def trained(tiny_data, tmp_path_factory):
+    """A complete smoke run of the full method on the tiny benchmark, and the benchmark's root."""
+    run_dir = tmp_path_factory.mktemp("run")
+    run(["+experiment=full", "k=20", "budget=smoke", *tiny_data], run_dir)
+    root = next(o.split("=", 1)[1] for o in tiny_data if o.startswith("data.root="))
+    return run_dir, root
+
+
+def _cfg(**values):
+    base = OmegaConf.load(REPO / "conf" / "predict.yaml")
+    del base["defaults"], base["hydra"]
+    return OmegaConf.merge(base, values)
+
+
+def test_predict_gives_the_normals_of_the_runs_evaluation(trained, tmp_path):
+    run_dir, root = trained
+    name = "octahedron_noise_white_1.20e-02"
+    cloud = f"{root}/{name}.xyz"
+    points, normals, source = predict(_cfg(run=str(run_dir), input=cloud, output=str(tmp_path / "o.npy"), chunk=7))
+    assert str(run_dir) in source and normals.shape == points.shape
+    evaluated = np.loadtxt(run_dir / runs.NORMALS_DIR / f"{name}.normals")
+    index = np.loadtxt(run_dir / runs.NORMALS_DIR / f"{name}.pidx", dtype=np.int64)
+    np.testing.assert_allclose(normals[index], evaluated, atol=2e-6)  # the run wrote them with 6 decimals
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
+
+
+def test_classic_method_needs_no_run(trained, tmp_path):
+    _, root = trained
+    cloud = f"{root}/octahedron.xyz"
+    points, normals, _ = predict(_cfg(method="jet", neighbors=12, jet_order=2, input=cloud, output="x.npy"))
+    np.testing.assert_array_equal(normals, estimate_normals(points, "jet", neighbors=12, order=2))
+
+
+def _ablate_predict(*args):
+    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run([sys.executable, "-m", "ablate.predict", *args], capture_output=True, text=True, env=env,
+                          cwd=REPO, timeout=300)
+
+
+def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_path):
+    run_dir, root = trained
+    out = tmp_path / "o.ply"
+    done = _ablate_predict(f"run={run_dir}", f"input={root}/octahedron.xyz", f"output={out}")
+    assert done.returncode == 0, done.stderr
+    assert out.stat().st_size > 0 and "normals from run" in done.stdout + done.stderr
+    (tmp_path / "bad.xyz").write_text("1 2 3\n1 2\n")
+    for args, message in [
+        ([f"run={run_dir}", f"input={tmp_path / 'bad.xyz'}", "output=x.npy"], f"error: {tmp_path / 'bad.xyz'} line 2: expected 3 numbers, got 2"),
+        ([f"run={tmp_path}", f"input={root}/octahedron.xyz", "output=x.npy"], f"error: {tmp_path}: not a run folder"),
+        ([f"input={root}/octahedron.xyz", "output=x.npy"], "error: give run=RUN_DIR"),
+        (["method=jet", "jet_order=6", f"input={root}/octahedron.xyz", "output=x.npy"], "error: jet_order=6: the jet order must be"),
+        (["method=pca", f"input={root}/octahedron.xyz", "output=x.txt"], "error: x.txt: cannot write .txt"),
+    ]:
+        result = _ablate_predict(*args)
+        assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+        assert result.stderr.strip().startswith(message), result.stderr
