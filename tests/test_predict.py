@@ -33,13 +33,15 @@ def _cfg(**values):
 
 def test_predict_gives_the_normals_of_the_runs_evaluation(trained, tmp_path):
     run_dir, root = trained
-    name = "octahedron_noise_white_1.20e-02"
+    name = "octahedron_noise_white_1.00e-02"
     cloud = f"{root}/{name}.xyz"
     points, normals, source = predict(_cfg(run=str(run_dir), input=cloud, output=str(tmp_path / "o.npy"), chunk=7))
     assert str(run_dir) in source and normals.shape == points.shape
     evaluated = np.loadtxt(run_dir / runs.NORMALS_DIR / f"{name}.normals")
     index = np.loadtxt(run_dir / runs.NORMALS_DIR / f"{name}.pidx", dtype=np.int64)
-    np.testing.assert_allclose(normals[index], evaluated, atol=2e-6)  # the run wrote them with 6 decimals
+    # The same patches through the same network: equal up to float32 rounding, which depends on
+    # how queries are batched (BLAS blocking), and the run's 6 written decimals.
+    np.testing.assert_allclose(normals[index], evaluated, atol=2e-5)
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
 
 
