@@ -1,0 +1,59 @@
+"""`ablate predict` on a 100k-point cloud: a trained run's model, and the classic jet.
+
+Run from the repository root on a quiet machine:
+
+    python bench/bench_predict.py --run RUN_DIR [--cloud ../shared/data/pcpnet/armadillo100k.xyz]
+                                  [--chunk 512] [--repeats 3]
+
+Times, wall clock, the whole computation of `ablate predict` after the cloud is read: KD-tree,
+patches, network (or fit) and the frame back, for the run's model and for
+``method=jet neighbors=18 jet_order=2``; prints the best and the median of ``--repeats``.
+Targets (issue 11): under 60 s for a budget=cpu model, under 15 s for the jet, on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ablate.classic import estimate_normals
+from ablate.data.clouds import read_cloud
+from ablate.predict import learned_normals
+from ablate.trained import load_run
+
+
+def timed(fn, repeats: int) -> tuple[float, float]:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times), statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--run", type=Path, required=True, help="a complete trained run folder")
+    parser.add_argument("--cloud", type=Path, default=Path("../shared/data/pcpnet/armadillo100k.xyz"))
+    parser.add_argument("--chunk", type=int, default=512)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    points = read_cloud(args.cloud)
+    trained = load_run(args.run)
+    print(f"{args.cloud.name}: {len(points)} points; torch {torch.__version__}, {torch.get_num_threads()} threads")
+    best, median = timed(lambda: learned_normals(points, trained.module, trained.points_per_patch, args.chunk,
+                                                 progress=False), args.repeats)
+    print(f"model of {args.run} (r={trained.points_per_patch}, chunk {args.chunk}): best {best:.1f} s, "
+          f"median {median:.1f} s, {len(points) / best:.0f} points/s")
+    best, median = timed(lambda: estimate_normals(points, "jet", neighbors=18, order=2), args.repeats)
+    print(f"jet, 18 neighbours, order 2: best {best:.2f} s, median {median:.2f} s")
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=3)
+    main()
