@@ -28,7 +28,7 @@ _FIT_END = "}\n"
 _CAPTION_ESCAPES = {"%": r"\%", "&": r"\&", "_": r"\_", "#": r"\#"}
 SIGNIFICANCE_NOTE = (
     f"Paired two-sided Wilcoxon signed-rank test over test shapes on per-shape RMSE "
-    f"(averaged over seeds), each column against the baseline of the same r; significant = "
+    f"(averaged over seeds), each column against its baseline column; significant = "
     f"p below {ALPHA}; n/a below {MIN_PAIRS} non-tied pairs. gain = baseline Average RMSE minus "
     f"the column's (degrees); seed std = std of the Average over seeds (NaN with one seed)."
 )
