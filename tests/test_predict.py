@@ -52,6 +52,29 @@ def test_classic_method_needs_no_run(trained, tmp_path):
     np.testing.assert_array_equal(normals, estimate_normals(points, "jet", neighbors=12, order=2))
 
 
+def test_orient_makes_the_normals_of_a_sphere_consistent(tmp_path):
+    pytest.importorskip("CGAL.CGAL_Point_set_processing_3", reason="the `cgal` package is not installed")
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(3000, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    np.save(tmp_path / "sphere.npy", points)
+    cfg = _cfg(method="jet", neighbors=18, input=str(tmp_path / "sphere.npy"), output="x.npy")
+    _, unoriented, _ = predict(cfg)
+    outward = np.sign((unoriented * points).sum(axis=1))
+    assert 0.1 < (outward > 0).mean() < 0.9  # the jet's signs are arbitrary
+    _, oriented, source = predict(OmegaConf.merge(cfg, {"orient": True}))
+    side = np.sign((oriented * points).sum(axis=1))
+    assert abs(side.mean()) == 1.0 and source.endswith("oriented")  # all outward, or all inward
+    np.testing.assert_allclose(np.abs(oriented), np.abs(unoriented))  # only signs changed
+
+
+def test_the_shipped_model_predicts_the_shipped_cloud(tmp_path):
+    shipped = REPO / "src" / "ablate" / "shipped"
+    points, normals, source = predict(_cfg(run=str(shipped / "full-cpu"), input=str(shipped / "staircase.ply"),
+                                           output="x.npy"))
+    assert len(points) == 10_000 and np.isfinite(normals).all() and "bc6ac376fd" in source
+
+
 def _ablate_predict(*args):
     env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
     return subprocess.run([sys.executable, "-m", "ablate.predict", *args], capture_output=True, text=True, env=env,

@@ -45,9 +45,30 @@ def learned_normals(points: np.ndarray, module, r: int, chunk: int = 512, progre
     return normals
 
 
+def orient_normals(points: np.ndarray, normals: np.ndarray, k: int) -> np.ndarray:
+    """Normals (N, 3) flipped to one consistent orientation by CGAL's ``mst_orient_normals``
+    (Hoppe et al.: propagation over a minimum spanning tree of the k-NN graph); the points keep
+    their order. The network's normals are unoriented: only their lines are estimated."""
+    try:
+        from CGAL import CGAL_Point_set_3, CGAL_Point_set_processing_3
+        from CGAL.CGAL_Kernel import Point_3, Vector_3
+    except ImportError:
+        raise ConfigError("orient=true needs CGAL's Python bindings: pip install cgal") from None
+    point_set = CGAL_Point_set_3.Point_set_3()
+    point_set.add_normal_map()
+    for p, n in zip(points.tolist(), normals.tolist()):
+        point_set.insert(Point_3(*p), Vector_3(*n))
+    CGAL_Point_set_processing_3.mst_orient_normals(point_set, k)
+    if point_set.size() != len(points) or point_set.number_of_removed_points():
+        raise ConfigError(f"CGAL could not orient {point_set.number_of_removed_points()} of {len(points)} points "
+                          "(parts the k-NN graph does not connect); raise orient_neighbors")
+    oriented = np.array([(n.x(), n.y(), n.z()) for n in point_set.normals()], dtype=np.float32)
+    # Only signs change: the lines stay the estimator's.
+    return np.where((oriented * normals).sum(axis=1, keepdims=True) < 0, -normals, normals)
+
+
 def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     """(points, normals, what computed them) for the predict config."""
-    from ablate.classic import estimate_normals
     from ablate.data.clouds import read_cloud
 
     if cfg.run is None and cfg.method is None:
@@ -58,11 +79,24 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise ConfigError(f"chunk={chunk!r}: expected an integer >= 1 (patches per batch)")
     points = read_cloud(cfg.input)
+    normals, source = _normals(cfg, points, chunk)
+    if cfg.orient:
+        k = cfg.orient_neighbors
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise ConfigError(f"orient_neighbors={k!r}: expected an integer >= 1")
+        normals = orient_normals(points, normals, k)
+        source += ", oriented"
+    return points, normals, source
+
+
+def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarray, str]:
+    from ablate.classic import estimate_normals
+
     if cfg.run is not None:
         from ablate.trained import load_run
 
         trained = load_run(cfg.run)
-        return points, learned_normals(points, trained.module, trained.points_per_patch, chunk), (
+        return learned_normals(points, trained.module, trained.points_per_patch, chunk), (
             f"run {trained.run_dir} (identity {trained.identity})")
     if cfg.method not in ("pca", "jet"):
         raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
@@ -75,7 +109,7 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     if cfg.neighbors + 1 > len(points):
         raise ConfigError(f"neighbors={cfg.neighbors}: the cloud has only {len(points)} points")
     normals = estimate_normals(points, cfg.method, neighbors=cfg.neighbors, order=cfg.jet_order)
-    return points, normals, f"{cfg.method} with {cfg.neighbors} neighbours" + (
+    return normals, f"{cfg.method} with {cfg.neighbors} neighbours" + (
         f", order {cfg.jet_order}" if cfg.method == "jet" else "")
 
 
