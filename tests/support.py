@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
@@ -42,6 +45,13 @@ def run(overrides: list[str], run_dir: Path):
 
     cfg, choices = compose_run(overrides)
     return run_experiment(cfg, run_dir, choices)
+
+
+def command(module: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
+    """`python -m MODULE ARGS` as a user runs it (Hydra's short errors), its output captured."""
+    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, env=env, cwd=cwd,
+                          timeout=600)
 
 
 def build_procedural(*overrides: str) -> Path:

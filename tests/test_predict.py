@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -13,7 +10,7 @@ from omegaconf import OmegaConf
 from ablate import runs
 from ablate.classic import estimate_normals
 from ablate.predict import predict
-from support import REPO, run
+from support import REPO, command, run
 
 
 @pytest.fixture(scope="module")
@@ -75,16 +72,10 @@ def test_the_shipped_model_predicts_the_shipped_cloud(tmp_path):
     assert len(points) == 10_000 and np.isfinite(normals).all() and "bc6ac376fd" in source
 
 
-def _ablate_predict(*args):
-    env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
-    return subprocess.run([sys.executable, "-m", "ablate.predict", *args], capture_output=True, text=True, env=env,
-                          cwd=REPO, timeout=300)
-
-
 def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_path):
     run_dir, root = trained
     out = tmp_path / "o.ply"
-    done = _ablate_predict(f"run={run_dir}", f"input={root}/octahedron.xyz", f"output={out}")
+    done = command("ablate.predict", f"run={run_dir}", f"input={root}/octahedron.xyz", f"output={out}")
     assert done.returncode == 0, done.stderr
     assert out.stat().st_size > 0 and "normals from run" in done.stdout + done.stderr
     (tmp_path / "bad.xyz").write_text("1 2 3\n1 2\n")
@@ -95,6 +86,6 @@ def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_pa
         (["method=jet", "jet_order=6", f"input={root}/octahedron.xyz", "output=x.npy"], "error: jet_order=6: the jet order must be"),
         (["method=pca", f"input={root}/octahedron.xyz", "output=x.txt"], "error: x.txt: cannot write .txt"),
     ]:
-        result = _ablate_predict(*args)
+        result = command("ablate.predict", *args)
         assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
         assert result.stderr.strip().startswith(message), result.stderr

@@ -57,12 +57,14 @@ def main(cfg: DictConfig) -> float:
 
 
 def cli() -> None:
-    """The ``ablate`` console script: ``ablate predict ...`` (ablate.predict), else one run or a sweep."""
-    if len(sys.argv) > 1 and sys.argv[1] == "predict":
-        from ablate import predict
+    """The ``ablate`` console script: ``ablate predict ...`` (ablate.predict), ``ablate evaluate ...``
+    (ablate.evaluate), else one run or a sweep."""
+    if len(sys.argv) > 1 and sys.argv[1] in ("predict", "evaluate"):
+        import importlib
 
-        sys.argv = [f"{sys.argv[0]} predict", *sys.argv[2:]]
-        predict.main()
+        command = importlib.import_module(f"ablate.{sys.argv[1]}")
+        sys.argv = [f"{sys.argv[0]} {sys.argv[1]}", *sys.argv[2:]]
+        command.main()
     else:
         main()
 

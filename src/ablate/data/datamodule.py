@@ -15,6 +15,7 @@ extracts them with one vectorised call per cloud, so KD-trees are built once per
 from __future__ import annotations
 
 from collections.abc import Iterator
+from pathlib import Path
 
 import lightning
 import numpy as np
@@ -145,8 +146,17 @@ class PatchDataModule(lightning.LightningDataModule):
         self.test_names: list[str] = []
 
     def setup(self, stage: str | None = None) -> None:
+        """Read the shape lists. stage "predict" (evaluating a trained run elsewhere) needs no
+        training or validation list, and takes whichever of the six test lists the folder has."""
         if self.test_names:
             return  # lists already read; clouds load lazily
+        if stage == "predict":
+            present = {split: f for split, f in SPLITS.items() if (Path(self.root) / f).is_file()}
+            if not present:
+                raise ValueError(f"{self.root}: no test list ({', '.join(SPLITS.values())})")
+            self.splits = {split: read_shape_list(self.root, f) for split, f in present.items()}
+            self.test_names = list(dict.fromkeys(n for names in self.splits.values() for n in names))
+            return
         self.train_names = read_shape_list(self.root, TRAIN_LIST)
         self.splits = {split: read_shape_list(self.root, f) for split, f in SPLITS.items()}
         self.test_names = list(dict.fromkeys(n for names in self.splits.values() for n in names))

@@ -1,0 +1,64 @@
+"""``ablate evaluate``: a trained run on another benchmark, without training, into its own folder."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ablate import runs
+from ablate.report import build_report
+from support import command, run
+
+
+@pytest.fixture(scope="module")
+def source(tiny_data, tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("source")
+    run(["+experiment=full", "budget=smoke", *tiny_data], run_dir)
+    root = next(o.split("=", 1)[1] for o in tiny_data if o.startswith("data.root="))
+    return run_dir, root
+
+
+def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
+    run_dir, root = source
+    other = tmp_path / "other"
+    shutil.copytree(root, other)
+    (other / "trainingset_whitenoise.txt").unlink()  # not needed to evaluate
+    (other / "testset_high_noise.txt").unlink()  # any subset of the six test lists
+    done = command("ablate.evaluate", f"run={run_dir}", f"data.root={other}", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    (folder,) = [p.parent for p in (tmp_path / "runs").rglob(runs.SUMMARY)]
+    assert folder.relative_to(tmp_path / "runs").parts[:3] == ("pcpnet", "smoke", "evaluate")
+    summary = runs.read_summary(folder)
+    source_summary = runs.read_summary(run_dir)
+    assert summary["status"] == "complete" and summary["source"]["config_hash"] == source_summary["config_hash"]
+    assert len(summary["source"]["checkpoint_sha256"]) == 64
+    assert "0.012" not in summary["splits"] and len(summary["splits"]) == 5
+    # The same network on the same clouds: the evaluation's normals are the source run's own.
+    name = "octahedron_noise_white_1.00e-02"
+    np.testing.assert_allclose(np.loadtxt(folder / runs.NORMALS_DIR / f"{name}.normals"),
+                               np.loadtxt(run_dir / runs.NORMALS_DIR / f"{name}.normals"), atol=2e-6)
+    # Run again: complete, skipped; the report selects it by the source's choices and settings.
+    again = command("ablate.evaluate", f"run={run_dir}", f"data.root={other}", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    assert again.returncode == 0 and "is complete" in again.stdout + again.stderr
+    # A table on the other benchmark takes it as the column of its source's settings ("Full n=3").
+    build_report(tmp_path / "runs", tmp_path / "reports", tables=["table4"])
+    cells = pd.read_csv(tmp_path / "reports" / "table4.csv", keep_default_na=False, na_values=[""])
+    ours = cells[(cells["metric"] == "rmse") & (cells["source"] == "ours") & (cells["row"] == "None")].set_index("column")
+    assert ours.loc["Full n=3", "n_seeds"] == 1
+    assert ours.loc["Full n=3", "mean"] == pytest.approx(summary["splits"]["None"]["rmse"])
+    assert ours.drop("Full n=3")["n_seeds"].eq(0).all()
+
+
+def test_refusals_are_one_line(source, tmp_path):
+    run_dir, root = source
+    for args, message in [
+        ([f"run={tmp_path}", f"data.root={root}"], f"error: {tmp_path}: not a run folder"),
+        ([f"run={run_dir}", f"data.root={tmp_path / 'nope'}"], "error: "),
+        ([f"run={run_dir}", f"data.root={root}", "eval_points=100000"], "error: eval_points=100000 but a test shape"),
+    ]:
+        result = command("ablate.evaluate", *args, f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+        assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+        assert result.stderr.strip().startswith(message), result.stderr
