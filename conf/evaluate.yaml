@@ -1,13 +1,18 @@
 # `ablate evaluate run=RUN_DIR data=pcpnet data.root=DIR` (also python -m ablate.evaluate): a
-# trained run on another benchmark, without training, into a run folder of its own.
+# trained run on another benchmark, without training, into a run folder of its own; or
+# `ablate evaluate normals_dir=... label=NAME budget_name=cpu data=...`: another method's results.
 defaults:
   - data: pcpnet
   - override hydra/job_logging: stdout
   - override hydra/hydra_logging: disabled
   - _self_
-run: ???           # a complete run folder: the trained model (or classic estimator) to evaluate
+run: null          # a complete run folder: the trained model (or classic estimator) to evaluate
+normals_dir: null  # or another method's results: NAME.normals per test shape (PCPNet's layout)
+label: null        # with normals_dir: its name, what a table column's `external:` selects
+budget_name: null  # with normals_dir: the budget whose tables it joins (e.g. cpu)
 eval_points: null  # null: every .pidx point of a test shape; N: the first N
 runs_dir: runs     # the evaluation's folder: RUNS_DIR/<data>/<source budget>/evaluate/<source folder>-<identity>
+                   # (external results: RUNS_DIR/<data>/<budget>/external/<label>-<identity>)
 force: false       # evaluate again, removing this evaluation's earlier results
 hydra:
   run:

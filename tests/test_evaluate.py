@@ -52,12 +52,40 @@ def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
     assert ours.drop("Full n=3")["n_seeds"].eq(0).all()
 
 
+def test_another_methods_results_become_a_column(source, tmp_path):
+    run_dir, root = source
+    # Our own run's normals/ folder is in PCPNet's result layout (NAME.normals + NAME.pidx).
+    done = command("ablate.evaluate", f"normals_dir={run_dir / runs.NORMALS_DIR}", "label=mine", "budget_name=smoke",
+                   "data=procedural", f"data.root={root}", "data.n_points=3000", "data.n_eval=50",
+                   "data.train=[box,torus]", "data.test=[octahedron]", "data.analytic=[sphere_analytic]",
+                   "data.validation=[octahedron]", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    (folder,) = [p.parent for p in (tmp_path / "runs").rglob(runs.SUMMARY)]
+    assert folder.relative_to(tmp_path / "runs").parts[:3] == ("procedural", "smoke", "external")
+    ours = pd.read_csv(run_dir / runs.METRICS, keep_default_na=False)
+    theirs = pd.read_csv(folder / runs.METRICS, keep_default_na=False)
+    # The same normals scored again (as written, 6 decimals): the same per-shape numbers.
+    pd.testing.assert_frame_equal(theirs[["split", "shape", "n_points"]], ours[["split", "shape", "n_points"]])
+    np.testing.assert_allclose(theirs["rmse"], ours["rmse"], atol=1e-3)
+    conf = tmp_path / "conf" / "table"
+    conf.mkdir(parents=True)
+    (conf / "ext.yaml").write_text("# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\ntable:\n"
+                                   "  title: ext\n  seeds: [0]\n  columns:\n    - {label: theirs, external: mine}\n")
+    build_report(tmp_path / "runs", tmp_path / "reports", tables=["ext"], config_dirs=[tmp_path / "conf"])
+    cells = pd.read_csv(tmp_path / "reports" / "ext.csv", keep_default_na=False, na_values=[""])
+    none = cells[(cells["metric"] == "rmse") & (cells["row"] == "None")]
+    assert none["mean"].iloc[0] == pytest.approx(ours.loc[ours["split"] == "None", "rmse"].mean(), abs=1e-3)
+
+
 def test_refusals_are_one_line(source, tmp_path):
     run_dir, root = source
     for args, message in [
         ([f"run={tmp_path}", f"data.root={root}"], f"error: {tmp_path}: not a run folder"),
         ([f"run={run_dir}", f"data.root={tmp_path / 'nope'}"], "error: "),
         ([f"run={run_dir}", f"data.root={root}", "eval_points=100000"], "error: eval_points=100000 but a test shape"),
+        ([f"data.root={root}"], "error: give run=RUN_DIR (a trained run) or normals_dir=DIR"),
+        ([f"normals_dir={tmp_path}", f"data.root={root}"], "error: normals_dir=... needs label=NAME"),
+        ([f"normals_dir={tmp_path}", "label=x", "budget_name=cpu", f"data.root={root}"], f"error: {tmp_path}/"),
     ]:
         result = command("ablate.evaluate", *args, f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
         assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr

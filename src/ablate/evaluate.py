@@ -1,22 +1,30 @@
-"""``ablate evaluate run=RUN_DIR data=pcpnet data.root=DIR``: a trained run on another benchmark.
+"""``ablate evaluate``: a trained run, or another method's results, on any benchmark.
 
-No training: the source run's estimator (checked as ``ablate predict`` checks it) predicts the
-test shapes of any PCPNet-layout folder (no training list needed; any of the six test lists),
-and the evaluation gets a run folder of its own. Its identity is the source run's with the data
-and evaluation points replaced and the checkpoint's SHA-256 added, so its summary records the
-source's choices and settings: a table on the other benchmark selects it like any run, which
-gives "trained on A, tested on B" columns. ``source`` in summary.json names the run, its
-identity and the checkpoint digest.
+``run=RUN_DIR data=pcpnet data.root=DIR``: no training; the source run's estimator (checked as
+``ablate predict`` checks it) predicts the test shapes of any PCPNet-layout folder (no training
+list needed; any of the six test lists). The evaluation's identity is the source run's with the
+data and evaluation points replaced and the checkpoint's SHA-256 added, so its summary records
+the source's choices and settings: a table on the other benchmark selects it like any run,
+which gives "trained on A, tested on B" columns. ``source`` names the run, its identity and the
+checkpoint digest.
+
+``normals_dir=DIR label=NAME budget_name=BUDGET``: another method's ``NAME.normals`` per test shape
+(PCPNet's result layout: one line per point of the cloud, or per line of a ``NAME.pidx`` beside
+it), scored the same way; a table column ``{label: ..., external: NAME}`` shows it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
 import lightning as L
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ablate.config import CONF_DIR, ConfigError, register_resolvers
@@ -26,53 +34,130 @@ register_resolvers()
 log = logging.getLogger("ablate.evaluate")
 
 
+@dataclass
+class Source:
+    """What is evaluated: its identity inputs, the summary fields it brings, its folder name,
+    its patch size and a function from the prepared datamodule to the predicted normals."""
+
+    identity: dict
+    fields: dict
+    folder: Path  # under RUNS_DIR/<data>
+    points_per_patch: int
+    batch_size: int
+    predict: Callable
+
+
+def _eval_points(cfg: DictConfig) -> int | None:
+    n = cfg.eval_points
+    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+        raise ConfigError(f"eval_points={n!r}: expected an integer >= 1, or null (every .pidx point)")
+    return n
+
+
+def _data(cfg: DictConfig) -> dict:
+    return {k: v for k, v in OmegaConf.to_container(cfg.data, resolve=True).items() if k != "progress"}
+
+
+def trained_source(cfg: DictConfig) -> Source:
+    from ablate import runs
+    from ablate.experiment import gather_predictions
+    from ablate.trained import load_run
+
+    trained = load_run(cfg.run)
+    summary = runs.read_summary(trained.run_dir)
+    identity = {**summary["identity"], "data": _data(cfg),
+                "datamodule": {**summary["identity"]["datamodule"], "eval_points": _eval_points(cfg)},
+                "evaluated_checkpoint": trained.checkpoint_sha256 or None}
+
+    def predict(datamodule):
+        trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_model_summary=False,
+                            enable_progress_bar=sys.stderr.isatty(), accelerator="cpu", devices=1)
+        return gather_predictions(trainer.predict(trained.module, dataloaders=datamodule.test_dataloader()), datamodule)
+
+    fields = {"experiment": summary.get("experiment"), "seed": summary.get("seed"), "budget": summary.get("budget"),
+              "choices": summary.get("choices"),
+              "source": {"run_dir": str(trained.run_dir), "config_hash": trained.identity,
+                         "checkpoint_sha256": trained.checkpoint_sha256 or None, "data": summary.get("data")}}
+    return Source(identity, fields, Path(str(summary.get("budget"))) / "evaluate" / trained.run_dir.name,
+                  trained.points_per_patch, int(trained.cfg.datamodule.batch_size), predict)
+
+
+def external_source(cfg: DictConfig) -> Source:
+    from ablate.data.pcpnet import PCPNetFormatError, parse_table
+
+    directory = Path(cfg.normals_dir)
+    if not directory.is_dir():
+        raise ConfigError(f"normals_dir={directory}: no such folder")
+    if not cfg.label or not cfg.budget_name:
+        raise ConfigError("normals_dir=... needs label=NAME (the table column's `external`) and budget_name=NAME "
+                          "(the budget whose tables it joins, e.g. cpu)")
+
+    def read(datamodule) -> dict[str, np.ndarray]:
+        predicted = {}
+        for name in datamodule.test_names:
+            path = directory / f"{name}.normals"
+            if not path.is_file():
+                raise ConfigError(f"{path}: missing; {directory} must hold NAME.normals for every test shape")
+            try:
+                normals = parse_table(path, 3, np.float64)
+                pidx_path = path.with_suffix(".pidx")
+                index = parse_table(pidx_path, 1, np.int64) if pidx_path.is_file() else np.arange(len(datamodule.cloud(name).points))
+            except PCPNetFormatError as err:
+                raise ConfigError(str(err)) from None
+            if len(index) != len(normals):
+                raise ConfigError(f"{path}: {len(normals)} normals for {len(index)} points "
+                                  f"({'its .pidx' if pidx_path.is_file() else 'the cloud'})")
+            position = {int(i): row for row, i in enumerate(index)}
+            wanted = datamodule.eval_indices(name)
+            lacking = [int(i) for i in wanted if int(i) not in position]
+            if lacking:
+                raise ConfigError(f"{path}: no normal for {len(lacking)} evaluation points (first: point {lacking[0]})")
+            predicted[name] = normals[[position[int(i)] for i in wanted]].astype(np.float32)
+        return predicted
+
+    # The results' bytes are part of the identity: other files in the same folder are another evaluation.
+    digest = hashlib.sha256()
+    for path in sorted([*directory.glob("*.normals"), *directory.glob("*.pidx")]):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    identity = {"learned": False, "external": cfg.label, "normals_sha256": digest.hexdigest(), "data": _data(cfg),
+                "datamodule": {"eval_points": _eval_points(cfg)}}
+    fields = {"experiment": "external", "seed": None, "budget": cfg.budget_name, "choices": {"external": cfg.label},
+              "source": {"normals_dir": str(directory), "label": cfg.label}}
+    return Source(identity, fields, Path(cfg.budget_name) / "external" / cfg.label, 1, 64, read)
+
+
 def evaluate(cfg: DictConfig) -> dict | None:
-    """Evaluate ``cfg.run`` on ``cfg.data`` into its folder; its summary, or None if it was complete."""
+    """Evaluate the source into its folder; its summary, or None if it was complete."""
     from ablate import runs
     from ablate.data.benchmark import ensure_benchmark
     from ablate.data.datamodule import PatchDataModule
     from ablate.evaluation import evaluate_shapes, summarize
-    from ablate.experiment import benchmark_identity, gather_predictions, write_normals
+    from ablate.experiment import benchmark_identity, write_normals
     from ablate.identity import flat_settings, identity_hash
-    from ablate.trained import load_run
 
-    trained = load_run(cfg.run)
-    source = runs.read_summary(trained.run_dir)
-    eval_points = cfg.eval_points
-    if eval_points is not None and (isinstance(eval_points, bool) or not isinstance(eval_points, int) or eval_points < 1):
-        raise ConfigError(f"eval_points={eval_points!r}: expected an integer >= 1, or null (every .pidx point)")
-    data = {k: v for k, v in OmegaConf.to_container(cfg.data, resolve=True).items() if k != "progress"}
-    identity = {**source["identity"], "data": data,
-                "datamodule": {**source["identity"]["datamodule"], "eval_points": eval_points},
-                "evaluated_checkpoint": trained.checkpoint_sha256 or None}
-    config_hash = identity_hash(identity)
-    run_dir = Path(cfg.runs_dir) / cfg.data.name / str(source.get("budget")) / "evaluate" / f"{trained.run_dir.name}-{config_hash}"
+    if (cfg.run is None) == (cfg.normals_dir is None):
+        raise ConfigError("give run=RUN_DIR (a trained run) or normals_dir=DIR label=NAME budget_name=NAME (another method's results)")
+    source = trained_source(cfg) if cfg.run is not None else external_source(cfg)
+    config_hash = identity_hash(source.identity)
+    run_dir = Path(cfg.runs_dir) / cfg.data.name / f"{source.folder}-{config_hash}"
     with runs.RunFolder(run_dir) as folder:
         if folder.claim(config_hash, force=bool(cfg.force)) == "complete":
             log.info("%s is complete (config %s); pass force=true to evaluate again", run_dir, config_hash)
             return None
-        summary = {
-            "status": "running", "error": None, "experiment": source.get("experiment"), "config_hash": config_hash,
-            "git_commit": runs.git_commit(Path(__file__).parent), "seed": source.get("seed"), "started": runs.now(),
-            "finished": None, "machine": runs.machine(), "budget": source.get("budget"),
-            "data": {"name": cfg.data.name}, "choices": source.get("choices"), "identity": identity,
-            "settings": flat_settings(identity),
-            "source": {"run_dir": str(trained.run_dir), "config_hash": trained.identity,
-                       "checkpoint_sha256": trained.checkpoint_sha256 or None, "data": source.get("data")},
-        }
+        summary = {"status": "running", "error": None, **source.fields, "config_hash": config_hash,
+                   "git_commit": runs.git_commit(Path(__file__).parent), "started": runs.now(), "finished": None,
+                   "machine": runs.machine(), "data": {"name": cfg.data.name}, "identity": source.identity,
+                   "settings": flat_settings(source.identity)}
         folder.write_summary(summary)
         try:
             root = ensure_benchmark(cfg.data) if cfg.data.kind != "pcpnet" else Path(cfg.data.root)
             summary["data"] = benchmark_identity(cfg, root)
-            datamodule = PatchDataModule(root, points_per_patch=trained.points_per_patch, patches_per_shape=1,
-                                         batch_size=int(trained.cfg.datamodule.batch_size), eval_points=eval_points)
+            eval_points = _eval_points(cfg)
+            datamodule = PatchDataModule(root, points_per_patch=source.points_per_patch, patches_per_shape=1,
+                                         batch_size=source.batch_size, eval_points=eval_points)
             datamodule.setup("predict")
-            _check(datamodule, trained.points_per_patch, eval_points, root)
-            trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_model_summary=False,
-                                enable_progress_bar=sys.stderr.isatty(), accelerator="cpu", devices=1,
-                                default_root_dir=str(run_dir))
-            predicted = gather_predictions(trainer.predict(trained.module, dataloaders=datamodule.test_dataloader()),
-                                           datamodule)
+            _check(datamodule, source.points_per_patch, eval_points, root)
+            predicted = source.predict(datamodule)
             truth = {n: datamodule.cloud(n).normals[datamodule.eval_indices(n)] for n in datamodule.test_names}
             per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
             write_normals(run_dir, predicted, datamodule)

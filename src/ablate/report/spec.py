@@ -37,6 +37,7 @@ class Column:
     baseline: str | None = None  # label of the column it is tested against
     paper: tuple[float, ...] | None = None  # the paper's RMSE: the six splits, then the Average
     paper_improvement: float | None = None  # the paper's "improv." cell (%), if it prints one
+    external: str | None = None  # another method's results (`ablate evaluate normals_dir=... label=NAME`)
 
 
 @dataclass(frozen=True)
@@ -113,13 +114,18 @@ class TableConfig:
     def selector(self, column: Column, data: str, budget: str, seed: int, extra: Sequence[str] = ()) -> Selector:
         """What the runner records for the run of ``column`` on ``data``/``budget`` at ``seed``."""
         overrides = [f"data={data}", f"budget={budget}", *extra, *column.overrides, f"seed={seed}"]
-        key = (tuple(self.config_dirs), *overrides)
+        key = (tuple(self.config_dirs), column.external, *overrides)
         if key not in _SELECTORS:
             with self.session():
                 cfg = self._compose(overrides, hydra=True)
-            choices = selected_choices(dict(cfg.hydra.runtime.choices))
-            inputs = identity_inputs(cfg)
-            _SELECTORS[key] = Selector(choices, {k: canonical(v) for k, v in flat_settings(inputs).items()})
+            if column.external is not None:
+                # Another method's results: what `ablate evaluate normals_dir=... label=NAME` records.
+                _SELECTORS[key] = Selector({"external": column.external}, {
+                    "learned": canonical(False), "datamodule.eval_points": canonical(cfg.datamodule.eval_points)})
+            else:
+                choices = selected_choices(dict(cfg.hydra.runtime.choices))
+                inputs = identity_inputs(cfg)
+                _SELECTORS[key] = Selector(choices, {k: canonical(v) for k, v in flat_settings(inputs).items()})
         return _SELECTORS[key]
 
 
@@ -184,7 +190,7 @@ def override_key(override: str) -> str:
     return str(override).split("=", 1)[0].lstrip("+~")
 
 
-_COLUMN_KEYS = {"label", "overrides", "baseline", "paper", "paper_improvement"}
+_COLUMN_KEYS = {"label", "overrides", "external", "baseline", "paper", "paper_improvement"}
 
 
 def _column(raw, index: int, where: str, reference: bool = False) -> Column:
@@ -197,7 +203,11 @@ def _column(raw, index: int, where: str, reference: bool = False) -> Column:
     label = raw.get("label")
     if not isinstance(label, str) or not label:
         raise ConfigError(f"{where}: {at}.label = {label!r}: expected a non-empty text")
-    overrides = raw.get("overrides")
+    external = raw.get("external")
+    if external is not None and (not isinstance(external, str) or not external or "overrides" in raw):
+        raise ConfigError(f"{where}: {at}.external = {external!r}: expected the label given to ablate evaluate "
+                          "normals_dir=... label=NAME, and no overrides")
+    overrides = [] if external is not None else raw.get("overrides")
     if not reference and (not isinstance(overrides, list) or not all(isinstance(o, str) and "=" in o for o in overrides)):
         raise ConfigError(f"{where}: {at}.overrides = {overrides!r}: expected a list of key=value overrides "
                           "([] for the default run)")
@@ -217,4 +227,4 @@ def _column(raw, index: int, where: str, reference: bool = False) -> Column:
     if improvement is not None and (isinstance(improvement, bool) or not isinstance(improvement, (int, float))):
         raise ConfigError(f"{where}: {at}.paper_improvement = {improvement!r}: expected a number (%)")
     return Column(label, tuple(overrides or ()), raw.get("baseline"), paper,
-                  None if improvement is None else float(improvement))
+                  None if improvement is None else float(improvement), external)

@@ -108,7 +108,8 @@ def select_rows(results: pd.DataFrame, spec: TableSpec, column: Column, selector
 
 def per_seed(rows: pd.DataFrame, metric: str, splits: tuple[str, ...]) -> pd.DataFrame:
     """seeds x (splits, Average): split means over shapes, and their Average (NaN unless all exist)."""
-    means = rows.groupby(["seed", "split"])[metric].mean().unstack("split")
+    # dropna=False: an external result has no seed (one run serves every seed, as a classic one).
+    means = rows.groupby(["seed", "split"], dropna=False)[metric].mean().unstack("split")
     means = means.reindex(columns=list(splits)).astype(float) * METRIC_SCALE[metric]
     means[AVERAGE] = means.mean(axis=1, skipna=False)
     return means

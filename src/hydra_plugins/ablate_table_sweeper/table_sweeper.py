@@ -58,6 +58,10 @@ class TableSweeper(BasicSweeper):
         jobs, seen = [], {}
         for combination in self.split_arguments(given, None)[0]:
             for column in spec.columns:
+                if column.external is not None:
+                    log.info("column %r: results of another method, evaluated with ablate evaluate normals_dir=... "
+                             "label=%s; nothing to run", column.label, column.external)
+                    continue
                 overrides = [*combination, *column.overrides]
                 _refuse_clashes(combination, column)
                 for seed in spec.seeds:
