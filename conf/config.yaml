@@ -27,6 +27,9 @@ learned: true             # a trained network (false: a classic fit, determinist
 force: false              # run again from scratch, removing this config's earlier results
 checkpoint:
   every_n_train_steps: null  # also save checkpoints/last.ckpt every N steps (null: at epoch ends only)
+figures:
+  shapes: first       # error maps (and patch views) in figures/ and TensorBoard: first (the first test
+                      # shape), all, [] (none) or a list of test shape names
 
 datamodule:
   _target_: ablate.data.datamodule.PatchDataModule

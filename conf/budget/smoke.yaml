@@ -15,3 +15,5 @@ scheduler:
 trainer:
   max_epochs: 2
   log_every_n_steps: 1
+figures:
+  shapes: []   # seconds: no pictures (tests ask for them)

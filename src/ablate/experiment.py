@@ -108,6 +108,7 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
             f"points_per_patch={cfg.points_per_patch} (neighbors + 1 for classic runs) is larger than "
             f"the smallest cloud of {root} ({smallest} points)"
         )
+    figure_shapes = _figure_shapes(cfg, datamodule)  # checked before any training
     eval_points = datamodule.eval_points
     fewest = min(len(datamodule.cloud(name).pidx) for name in datamodule.test_names)
     if eval_points is not None and eval_points > fewest:
@@ -151,6 +152,7 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
     # shape whose predictions do not cover its evaluation points, evaluate_shapes any missing shape.
     per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
     write_normals(run_dir, predicted, datamodule)
+    write_figures(run_dir, figure_shapes, datamodule, predicted, truth, module, trainer)
     summary["metrics"] = folder.write_metrics(per_shape)
 
     values = summarize(per_shape)
@@ -182,6 +184,56 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
     if trainer.global_step == 0:
         raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
+
+
+def _figure_shapes(cfg: DictConfig, datamodule) -> list[str]:
+    """The test shapes that get pictures (``figures.shapes``)."""
+    chosen = OmegaConf.select(cfg, "figures.shapes", default=[])
+    if chosen == "first":
+        return datamodule.test_names[:1]
+    if chosen == "all":
+        return list(datamodule.test_names)
+    if not OmegaConf.is_list(chosen) and not isinstance(chosen, list):
+        raise ConfigError(f"figures.shapes={chosen!r}: expected first, all, [] or a list of test shape names")
+    unknown = [name for name in chosen if name not in datamodule.test_names]
+    if unknown:
+        raise ConfigError(f"figures.shapes: {', '.join(map(str, unknown))} not among the test shapes "
+                          f"(e.g. {', '.join(datamodule.test_names[:3])})")
+    return list(chosen)
+
+
+def write_figures(run_dir: Path, names: list[str], datamodule, predicted: dict, truth: dict, module, trainer) -> None:
+    """figures/NAME_errors.png and .ply, and for a learned run NAME_patch.png (the patch of its worst
+    point); TensorBoard gets the same images."""
+    from ablate import figures
+    from ablate.evaluation import angle_errors
+
+    boards = [logger.experiment for logger in trainer.loggers if isinstance(logger, TensorBoardLogger)]
+    out = run_dir / "figures"
+
+    def emit(fig, tag: str, path: Path) -> None:
+        for board in boards:
+            board.add_figure(tag, fig, trainer.global_step, close=False)
+        figures.save(fig, path)
+
+    for name in names:
+        cloud, index = datamodule.cloud(name), datamodule.eval_indices(name)
+        errors = angle_errors(predicted[name], truth[name])
+        emit(figures.error_map(cloud.points, index, errors, name), f"errors/{name}", out / f"{name}_errors.png")
+        figures.write_error_ply(out / f"{name}_errors.ply", cloud.points[index], errors)
+        if module.trainable:
+            worst = index[int(np.argmax(errors))]
+            patches = datamodule.store.extractor(name).extract(np.array([worst]), datamodule.r)
+            module.eval()
+            with torch.no_grad():
+                result = module.estimator(patches.points)
+            selected = None if result.selected_index is None else result.selected_index[0].numpy()
+            fig = figures.patch_view(result.patch_points[0].numpy(), result.updated_points[0].numpy(),
+                                     result.weights[0].numpy(), selected,
+                                     f"{name}, point {worst} (its largest error, {errors.max():.1f}°)")
+            emit(fig, f"patch/{name}", out / f"{name}_patch.png")
+    for board in boards:
+        board.flush()
 
 
 OPTIONAL_LOGGERS = ("mlflow", "wandb")  # the loggers with an extra of their own in pyproject.toml

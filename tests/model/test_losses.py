@@ -15,6 +15,8 @@ def output(normal, point_normals, weights, transforms=None):
         selected_index=None,
         fitted_points=torch.zeros(b, k, 3),
         transforms=transforms or {},
+        patch_points=torch.zeros(b, k, 3),
+        updated_points=torch.zeros(b, k, 3),
     )
 
 

@@ -23,6 +23,8 @@ class EstimatorOutput:
     selected_weights: (B, K) the weights of the fitted points.
     selected_index: (B, K) indices of the fitted points in the patch, or None (all N, in order).
     fitted_points: (B, K, 3) the fitted points (after update and selection), QSTN frame.
+    patch_points: (B, N, 3) every patch point before the update, QSTN frame.
+    updated_points: (B, N, 3) every patch point after the update, QSTN frame.
     transforms: name -> (B, d, d) matrices to regularise towards orthogonality. The QSTN
         rotation is orthogonal by construction and is not listed (as in DeepFit);
         the feature STN's matrix is listed as "feature".
@@ -35,6 +37,8 @@ class EstimatorOutput:
     selected_index: torch.Tensor | None
     fitted_points: torch.Tensor
     transforms: dict[str, torch.Tensor]
+    patch_points: torch.Tensor
+    updated_points: torch.Tensor
 
 
 PARTS = ("backbone", "weighting", "selection", "update", "fit")  # the config groups of an estimator
@@ -86,7 +90,7 @@ class NormalEstimator(nn.Module):
             if out.feature_transform is not None:
                 transforms["feature"] = out.feature_transform
         weights = self.weighting(features, global_feature)
-        points = self.update(points, features)
+        patch_points, points = points, self.update(points, features)
         index = self.selection(weights)
         if index is None:
             selected_points, selected_weights = points, weights
@@ -107,6 +111,8 @@ class NormalEstimator(nn.Module):
             selected_index=index,
             fitted_points=selected_points,
             transforms=transforms,
+            patch_points=patch_points,
+            updated_points=points,
         )
 
 
