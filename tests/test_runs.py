@@ -101,3 +101,15 @@ def test_claim_refuses_another_config_and_an_unreadable_summary(tmp_path):
         with pytest.raises(runs.RunFolderError, match=r"summary.json: unreadable"):
             folder.claim("abc", force=False)
     assert (tmp_path / runs.METRICS).exists()  # nothing was removed by the refusals
+
+
+@pytest.mark.parametrize("error, status", [(KeyboardInterrupt(), "interrupted"), (SystemExit(1), "interrupted"),
+                                           (ValueError("bad"), "failed")])
+def test_ctrl_c_is_recorded_as_interrupted_not_failed(tmp_path, error, status):
+    with runs.RunFolder(tmp_path) as folder:
+        folder.record_failure({"config_hash": "abc", "status": "running"}, error)
+    summary = runs.read_summary(tmp_path)
+    assert summary["status"] == status
+    assert (tmp_path / runs.ERROR).exists() == (status == "failed")
+    with runs.RunFolder(tmp_path) as folder:
+        assert folder.claim("abc", force=False) == "resume"  # the same command picks it up again

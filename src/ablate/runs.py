@@ -249,7 +249,15 @@ class RunFolder:
         return metrics_record(data, per_shape)
 
     def record_failure(self, summary: dict[str, Any], error: BaseException) -> None:
-        """Mark the run failed, with the one-line error in the summary and the traceback beside it."""
+        """Mark the run failed, with the one-line error in the summary and the traceback beside it.
+
+        Ctrl-C (which Lightning turns into SystemExit after its graceful shutdown) is recorded as
+        'interrupted': nothing is wrong with the run, and its command resumes it.
+        """
+        if isinstance(error, (KeyboardInterrupt, SystemExit)):
+            self.write_summary({**summary, "status": "interrupted", "finished": now(),
+                                "error": "interrupted (Ctrl-C or a signal); run the same command to resume"})
+            return
         message = f"{type(error).__name__}: {error}".strip().rstrip(":")
         self.write_summary({**summary, "status": "failed", "error": message, "finished": now()})
         atomic_write_text(self.path / ERROR, "".join(traceback.format_exception(error)))

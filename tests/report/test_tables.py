@@ -141,5 +141,8 @@ def test_cli(runs, tmp_path, capsys):
     assert {p.name for p in (tmp_path / "cli").iterdir()} >= {
         "table1.tex", "table1.md", "table1.csv", "table3.tex", "results.csv", "README.md"}
     capsys.readouterr()
+    (tmp_path / "empty").mkdir()
+    assert main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "empty_out")]) == 0
+    assert "no run folders or results found in" in capsys.readouterr().err
     assert main(["--runs", str(tmp_path / "nope")]) == 2
     assert capsys.readouterr().err.strip() == f"ablate.report: {tmp_path / 'nope'} does not exist"

@@ -32,6 +32,7 @@ class Report:
     tables: list[TableResult]
     failed: list[str]
     malformed: int  # runs whose results failed the integrity checks (left out of every table)
+    runs: int  # run folders (or results.csv runs) found, complete or not
     note: str | None
     files: list[Path]
 
@@ -125,4 +126,4 @@ def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budg
     results_csv = out / "results.csv"
     atomic_write_text(results_csv, results.to_csv(index=False))
     files += [results_csv, write_readme(built, prov, out)]
-    return Report(built, failed_lines(status), int((status["status"] == "malformed").sum()), note, files)
+    return Report(built, failed_lines(status), int((status["status"] == "malformed").sum()), len(status), note, files)

@@ -50,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv or table file
         return refuse(str(exc))
     print(report.summary())
+    if not report.runs:
+        print(f"ablate.report: no run folders or results found in {', '.join(str(x) for x in (runs, args.from_csv) if x)}; "
+              "the tables are empty (is --runs the folder the sweeps wrote to?)", file=sys.stderr)
     if report.malformed:
         print(f"ablate.report: {report.malformed} run(s) left out: their results failed the integrity "
               "checks (listed above); run them again", file=sys.stderr)
