@@ -83,6 +83,7 @@ def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_pa
         ([f"run={run_dir}", f"input={tmp_path / 'bad.xyz'}", "output=x.npy"], f"error: {tmp_path / 'bad.xyz'} line 2: expected 3 numbers, got 2"),
         ([f"run={tmp_path}", f"input={root}/octahedron.xyz", "output=x.npy"], f"error: {tmp_path}: not a run folder"),
         ([f"input={root}/octahedron.xyz", "output=x.npy"], "error: give run=RUN_DIR"),
+        (["method=jet"], "error: input=FILE is missing"),
         (["method=jet", "jet_order=6", f"input={root}/octahedron.xyz", "output=x.npy"], "error: jet_order=6: the jet order must be"),
         (["method=pca", f"input={root}/octahedron.xyz", "output=x.txt"], "error: x.txt: cannot write .txt"),
     ]:

@@ -16,7 +16,7 @@ from pathlib import Path
 import hydra
 import numpy as np
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from ablate.config import CONF_DIR, ConfigError, register_resolvers
@@ -71,6 +71,9 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     """(points, normals, what computed them) for the predict config."""
     from ablate.data.clouds import read_cloud
 
+    for key in ("input", "output"):
+        if OmegaConf.is_missing(cfg, key) or not cfg[key]:
+            raise ConfigError(f"{key}=FILE is missing: ablate predict run=RUN_DIR input=CLOUD output=NORMALS_FILE")
     if cfg.run is None and cfg.method is None:
         raise ConfigError("give run=RUN_DIR (a trained run folder) or method=pca|jet (a classic estimator)")
     if cfg.run is not None and cfg.method is not None:
