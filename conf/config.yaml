@@ -25,6 +25,7 @@ update_neighbors: 16      # m: neighbours inside the patch for the point update
 seed: 0
 learned: true             # a trained network (false: a classic fit, deterministic, not seeded)
 force: false              # run again from scratch, removing this config's earlier results
+threads: null             # torch threads per run (null: every CPU the run may use), whatever the launcher
 checkpoint:
   every_n_train_steps: null  # also save checkpoints/last.ckpt every N steps (null: at epoch ends only)
 figures:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -41,6 +42,7 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
     run_dir = Path(run_dir)
     inputs = identity_inputs(cfg)
     identity = identity_hash(inputs)
+    pin_threads(cfg)
     with runs.RunFolder(run_dir) as folder:
         state = folder.claim(identity, force=bool(cfg.get("force")))
         if state == "complete":
@@ -75,6 +77,23 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
         except BaseException as error:
             folder.record_failure(summary, error)
             raise
+
+
+def pin_threads(cfg: DictConfig) -> int:
+    """Set torch's intra-op threads to ``threads`` (null: every CPU this process may use).
+
+    Float sums depend on how many threads split them, and Hydra's launchers leave different
+    counts behind (joblib's workers get OMP_NUM_THREADS = CPUs / jobs): without this, a run's
+    numbers would depend on how it was launched. The count is recorded in summary.json
+    (machine.torch_threads).
+    """
+    threads = cfg.get("threads")
+    if threads is None:
+        threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ConfigError(f"threads={threads!r}: expected an integer >= 1, or null (every CPU this process may use)")
+    torch.set_num_threads(threads)
+    return threads
 
 
 def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, resume) -> dict:
