@@ -109,3 +109,18 @@ def test_a_table_column_that_cannot_compose_is_named_by_the_sweep_and_the_report
     assert report.returncode == 2
     assert report.stderr.strip() == ("ablate.report: table/typo.yaml: column 'mine': overrides data=procedural budget=cpu "
                                      "+experiment=baselin seed=0: In 'config': Could not find 'experiment/baselin'")
+
+
+def test_a_table_sweep_with_a_failed_run_says_so_and_exits_1(small_data, tmp_path):
+    (tmp_path / "conf" / "table").mkdir(parents=True)
+    (tmp_path / "conf" / "table" / "half.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\ntable:\n  title: half\n  seeds: [0]\n"
+        "  columns:\n    - {label: ok, overrides: [+experiment=pca, neighbors=18]}\n"
+        "    - {label: bad, overrides: [+experiment=jet, neighbors=18, jet_order=7]}\n")
+    sweep = tmp_path / "runs"
+    result = ablate("-m", "+table=half", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", "budget=smoke", *small_data,
+                    f"hydra.sweep.dir={sweep}")
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert "1 of 2 runs of the table did not finish" in result.stderr
+    statuses = sorted(runs.read_summary(p.parent)["status"] for p in sweep.rglob(runs.SUMMARY))
+    assert statuses == ["complete", "failed"]  # the other run is not lost

@@ -55,7 +55,8 @@ def test_two_sweeps_on_the_same_runs_at_once_stay_correct(tiny_data, tmp_path):
     both = [subprocess.Popen([sys.executable, *args, f"hydra.sweep.dir={shared}"], stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True) for _ in range(2)]
     logs = [p.communicate(timeout=600)[0] for p in both]
-    assert all(p.returncode == 0 for p in both), logs
+    # A process that met the other's busy folders did not finish its table: it says so, exit 1.
+    assert all(p.returncode == 0 or "did not finish" in log for p, log in zip(both, logs)), logs
     again = command("ablate", *args[2:], f"hydra.sweep.dir={shared}")
     assert again.returncode == 0, again.stderr[-2000:]
     expected = {p.parent.relative_to(tmp_path / "alone"): p.read_bytes() for p in (tmp_path / "alone").rglob(runs.METRICS)}

@@ -10,12 +10,13 @@ Jobs that are one run (the same identity) are launched once. The launcher is Hyd
 from __future__ import annotations
 
 import logging
+import math
 from pathlib import Path
 from typing import Any
 
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from hydra.errors import ConfigCompositionException, HydraException
+from hydra.errors import CompactHydraException, ConfigCompositionException, HydraException
 from omegaconf import OmegaConf
 
 from ablate.config import ConfigError
@@ -34,12 +35,19 @@ class TableSweeper(BasicSweeper):
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
         size = self.max_batch_size or len(jobs)
-        returns = []
+        returns, unfinished = [], []
         for start in range(0, len(jobs), size):
             results = self.launcher.launch(jobs[start:start + size], initial_job_idx=start)
             for result in results:
-                _ = result.return_value  # re-raises a job's exception, as BasicSweeper does
+                value = result.return_value  # re-raises a job's exception, as BasicSweeper does
+                if isinstance(value, float) and math.isnan(value):  # main's mark of a failed or refused run
+                    unfinished.append(str(result.working_dir))
             returns.append(results)
+        if unfinished:
+            # A sweep that did not finish its table must not look finished (exit status 1).
+            raise CompactHydraException(
+                f"{len(unfinished)} of {len(jobs)} runs of the table did not finish ({', '.join(unfinished)}); "
+                "their errors are above and in their run folders; run the same command again to finish them")
         return returns
 
     def table_jobs(self, arguments: list[str]) -> list[list[str]]:
