@@ -27,7 +27,7 @@ import lightning as L
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.config import CONF_DIR, ConfigError, register_resolvers
+from ablate.config import CONF_DIR, ConfigError, integer, register_resolvers
 from ablate.console import quiet_console
 
 register_resolvers()
@@ -48,10 +48,7 @@ class Source:
 
 
 def _eval_points(cfg: DictConfig) -> int | None:
-    n = cfg.eval_points
-    if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
-        raise ConfigError(f"eval_points={n!r}: expected an integer >= 1, or null (every .pidx point)")
-    return n
+    return None if cfg.eval_points is None else integer(cfg, "eval_points", 1, hint=", or null (every .pidx point)")
 
 
 def _data(cfg: DictConfig) -> dict:
@@ -156,7 +153,7 @@ def evaluate(cfg: DictConfig) -> dict | None:
             datamodule = PatchDataModule(root, points_per_patch=source.points_per_patch, patches_per_shape=1,
                                          batch_size=source.batch_size, eval_points=eval_points)
             datamodule.setup("predict")
-            _check(datamodule, source.points_per_patch, eval_points, root)
+            datamodule.check_sizes("the model's patch size r", "eval_points")
             predicted = source.predict(datamodule)
             truth = {n: datamodule.cloud(n).normals[datamodule.eval_indices(n)] for n in datamodule.test_names}
             per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
@@ -171,15 +168,6 @@ def evaluate(cfg: DictConfig) -> dict | None:
             raise
     log.info("Average RMSE %.2f deg over %s -> %s", values["Average"]["rmse"], ", ".join(datamodule.splits), run_dir)
     return summary
-
-
-def _check(datamodule, r: int, eval_points: int | None, root: Path) -> None:
-    smallest = min(len(datamodule.cloud(n).points) for n in datamodule.test_names)
-    if r > smallest:
-        raise ConfigError(f"the model's patches need r={r} points; the smallest test cloud of {root} has {smallest}")
-    fewest = min(len(datamodule.cloud(n).pidx) for n in datamodule.test_names)
-    if eval_points is not None and eval_points > fewest:
-        raise ConfigError(f"eval_points={eval_points} but a test shape of {root} has only {fewest} .pidx points")
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")

@@ -20,7 +20,7 @@ from tqdm import tqdm
 from ablate import runs
 from ablate.atomic import atomic_write_text
 from ablate.checkpoints import checkpoint_callbacks, resume_point
-from ablate.config import ConfigError, validate
+from ablate.config import ConfigError, integer, validate
 from ablate.data.benchmark import ensure_benchmark
 from ablate.data.pcpnet import write_table
 from ablate.evaluation import evaluate_shapes, summarize
@@ -87,11 +87,10 @@ def pin_threads(cfg: DictConfig) -> int:
     numbers would depend on how it was launched. The count is recorded in summary.json
     (machine.torch_threads).
     """
-    threads = cfg.get("threads")
-    if threads is None:
+    if cfg.get("threads") is None:
         threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise ConfigError(f"threads={threads!r}: expected an integer >= 1, or null (every CPU this process may use)")
+    else:
+        threads = integer(cfg, "threads", 1, hint=", or null (every CPU this process may use)")
     torch.set_num_threads(threads)
     return threads
 
@@ -120,21 +119,8 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
     summary["data"] = benchmark_identity(cfg, root)
     datamodule = hydra.utils.instantiate(cfg.datamodule, root=str(root))
     datamodule.setup("fit")
-    names = [*datamodule.train_names, *datamodule.test_names]
-    smallest = min(len(datamodule.cloud(name).points) for name in names)
-    if int(cfg.points_per_patch) > smallest:
-        raise ConfigError(
-            f"points_per_patch={cfg.points_per_patch} (neighbors + 1 for classic runs) is larger than "
-            f"the smallest cloud of {root} ({smallest} points)"
-        )
+    datamodule.check_sizes("points_per_patch (neighbors + 1 for classic runs)", "datamodule.eval_points")
     figure_shapes = _figure_shapes(cfg, datamodule)  # checked before any training
-    eval_points = datamodule.eval_points
-    fewest = min(len(datamodule.cloud(name).pidx) for name in datamodule.test_names)
-    if eval_points is not None and eval_points > fewest:
-        raise ConfigError(
-            f"datamodule.eval_points={eval_points} but a test shape of {root} has only {fewest} .pidx points; "
-            "lower it, or set null to evaluate every .pidx point"
-        )
 
     loggers = _group(cfg, "logger", save_dir=str(run_dir))
     callbacks = _group(cfg, "callbacks")

@@ -112,9 +112,12 @@ def error_sheet(clouds: dict[str, tuple[np.ndarray, np.ndarray]], errors: dict[s
     return fig
 
 
-def save(fig, path: Path) -> None:
-    """Write a figure as PNG (150 dpi) without a timestamp, and close it."""
+def save(fig, path: Path, close: bool = True) -> None:
+    """Write a figure as PNG (150 dpi) or PDF, by the path's suffix, without a timestamp, so the
+    same numbers give the same file; close it unless ``close`` is False."""
+    suffix = Path(path).suffix.lstrip(".")
     buffer = BytesIO()
-    fig.savefig(buffer, format="png", dpi=150, metadata={"Software": None})
+    fig.savefig(buffer, format=suffix, dpi=150, metadata={"CreationDate": None} if suffix == "pdf" else {"Software": None})
     atomic_write_bytes(path, buffer.getvalue())
-    plt.close(fig)
+    if close:
+        plt.close(fig)

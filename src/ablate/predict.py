@@ -19,7 +19,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from ablate.config import CONF_DIR, ConfigError, register_resolvers
+from ablate.config import CONF_DIR, ConfigError, integer, register_resolvers
 from ablate.console import quiet_console
 
 register_resolvers()
@@ -78,16 +78,11 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
         raise ConfigError("give run=RUN_DIR (a trained run folder) or method=pca|jet (a classic estimator)")
     if cfg.run is not None and cfg.method is not None:
         raise ConfigError(f"run={cfg.run} and method={cfg.method}: give one of them")
-    chunk = cfg.chunk
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-        raise ConfigError(f"chunk={chunk!r}: expected an integer >= 1 (patches per batch)")
+    chunk = integer(cfg, "chunk", 1, hint=" (patches per batch)")
     points = read_cloud(cfg.input)
     normals, source = _normals(cfg, points, chunk)
     if cfg.orient:
-        k = cfg.orient_neighbors
-        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-            raise ConfigError(f"orient_neighbors={k!r}: expected an integer >= 1")
-        normals = orient_normals(points, normals, k)
+        normals = orient_normals(points, normals, integer(cfg, "orient_neighbors", 1))
         source += ", oriented"
     return points, normals, source
 
@@ -103,11 +98,8 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarra
             f"run {trained.run_dir} (identity {trained.identity})")
     if cfg.method not in ("pca", "jet"):
         raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
-    for key, low in (("neighbors", 1), ("jet_order", 1)):
-        value = cfg[key]
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(f"{key}={value!r}: expected an integer >= {low}")
-    if not 1 <= cfg.jet_order <= 4:
+    integer(cfg, "neighbors", 1)
+    if not 1 <= integer(cfg, "jet_order", 1) <= 4:
         raise ConfigError(f"jet_order={cfg.jet_order}: the jet order must be 1, 2, 3 or 4")
     if cfg.neighbors + 1 > len(points):
         raise ConfigError(f"neighbors={cfg.neighbors}: the cloud has only {len(points)} points")

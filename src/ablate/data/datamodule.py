@@ -165,6 +165,19 @@ class PatchDataModule(lightning.LightningDataModule):
         except ValueError:  # the validation list is optional
             self.val_names = list(self.splits["None"])
 
+    def check_sizes(self, r_setting: str, eval_setting: str) -> None:
+        """ConfigError unless every listed cloud holds r points and every test shape enough .pidx
+        points; the settings' names (as a user types them) go into the message."""
+        from ablate.config import ConfigError
+
+        smallest = min(len(self.cloud(name).points) for name in [*self.train_names, *self.test_names])
+        if self.r > smallest:
+            raise ConfigError(f"{r_setting}={self.r} is larger than the smallest cloud of {self.root} ({smallest} points)")
+        fewest = min(len(self.cloud(name).pidx) for name in self.test_names)
+        if self.eval_points is not None and self.eval_points > fewest:
+            raise ConfigError(f"{eval_setting}={self.eval_points} but a test shape of {self.root} has only {fewest} "
+                              ".pidx points; lower it, or set null to evaluate every .pidx point")
+
     # ------------------------------------------------------------------ clouds
 
     def cloud(self, name: str) -> PointCloud:

@@ -3,19 +3,14 @@
 from __future__ import annotations
 
 import math
-from io import BytesIO
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")  # files only: no display is needed or wanted
+from ablate.figures import save
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ablate.atomic import atomic_write_bytes  # noqa: E402
-
-from .tables import TableResult  # noqa: E402
+from .tables import TableResult
 
 
 def write_figure(result: TableResult, out: Path) -> list[Path]:
@@ -45,17 +40,7 @@ def write_figure(result: TableResult, out: Path) -> list[Path]:
     ax.set_title(spec.title, fontsize=9)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    paths = []
-    for suffix in ("png", "pdf"):
-        path = out / f"{spec.name}.{suffix}"
-        atomic_write_bytes(path, _render(fig, suffix))
-        paths.append(path)
-    plt.close(fig)
+    paths = [out / f"{spec.name}.png", out / f"{spec.name}.pdf"]
+    save(fig, paths[0], close=False)
+    save(fig, paths[1])
     return paths
-
-
-def _render(fig, suffix: str) -> bytes:
-    buffer = BytesIO()
-    # PDF and PNG carry no creation date, so the same numbers give the same files.
-    fig.savefig(buffer, format=suffix, dpi=150, metadata={"CreationDate": None} if suffix == "pdf" else {"Software": None})
-    return buffer.getvalue()
