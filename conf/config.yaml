@@ -40,12 +40,15 @@ datamodule:
   seed: ${seed}
   eval_points: null       # null: every .pidx point; N: the first N of each shape's .pidx
   val_patches_per_shape: 100
+  draws: per_shape        # training centres: patches_per_shape from every cloud, or pooled: as many
+                          # drawn at random from all clouds' points together (DeepFit's release)
   num_workers: 0
 
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true
   lr: 1.0e-3
+  weight_decay: 0.0       # DeepFit's release: 1.0e-7
 
 scheduler:
   _target_: torch.optim.lr_scheduler.MultiStepLR

@@ -3,3 +3,5 @@ _target_: ablate.model.backbone.PointNetBackbone
 width: 1.0
 point_transform: true   # quaternion spatial transformer
 feature_transform: true # 64x64 feature transformer
+stn_init: zero          # both transformers' output layers: zero (exact identity at start) or default
+                        # (PyTorch's initialisation, as DeepFit's release)

@@ -38,7 +38,7 @@ NOT_READ = {
     "trainer": ("log_every_n_steps", "enable_progress_bar", "enable_model_summary", "check_val_every_n_epoch"),
 }
 # datamodule keys that only the training reads.
-TRAINING_ONLY = {"datamodule": ("patches_per_shape", "batch_size", "seed", "val_patches_per_shape")}
+TRAINING_ONLY = {"datamodule": ("patches_per_shape", "batch_size", "seed", "val_patches_per_shape", "draws")}
 
 
 def identity_inputs(cfg: DictConfig) -> dict[str, Any]:

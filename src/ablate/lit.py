@@ -65,7 +65,7 @@ class NormalEstimationModule(L.LightningModule):
 
     def training_step(self, batch, batch_idx):
         out = self.estimator(batch["points"])
-        losses = self.loss(out, batch["normal"])
+        losses = self.loss(out, batch["normal"], batch.get("point_normals"))
         if not torch.isfinite(losses["total"]):
             # Stop here: the weights are about to become NaN, and every later number would be noise.
             raise FloatingPointError(

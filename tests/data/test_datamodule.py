@@ -41,6 +41,35 @@ def test_train_batches(dm):
     assert len(set(shapes[:16].tolist())) > 1  # shuffled across clouds
 
 
+def test_point_normals_are_each_patch_points_own_ground_truth(dm):
+    """point_normals: every patch point's own normal, in the frame of "normal" (the query first)."""
+    b = next(iter(dm.train_dataloader()))
+    assert b["point_normals"].shape == (16, 32, 3)
+    torch.testing.assert_close(b["point_normals"][:, 0], b["normal"])
+    for i in range(4):
+        name = dm.train_names[b["shape"][i]]
+        cloud, extractor = dm.cloud(name), dm.store.extractor(name)
+        neighbours = extractor.extract(b["index"][i : i + 1].numpy(), 32).neighbor_idx[0]
+        world = b["point_normals"][i] @ b["rotation"][i].T
+        torch.testing.assert_close(world, torch.from_numpy(cloud.normals[neighbours.numpy()]), atol=1e-5, rtol=0)
+
+
+def test_pooled_draws_take_the_same_count_from_all_clouds_together(tiny_benchmark, tmp_path):
+    """draws=pooled (DeepFit's release): clouds × patches_per_shape centres drawn without
+    replacement from all clouds' points at once, so the count per cloud varies."""
+    pooled = PatchDataModule(tiny_benchmark, 32, 20, 16, seed=3, cache_dir=tmp_path, draws="pooled")
+    pooled.setup()
+    pairs = _draw(pooled.train_dataloader())
+    assert len(pairs) == 8 * 20 // 16 * 16
+    counts = torch.bincount(pairs[:, 0], minlength=8)
+    assert counts.sum() == len(pairs) and len(set(counts.tolist())) > 1
+    assert len({tuple(p) for p in pairs.tolist()}) == len(pairs)  # without replacement
+    sizes = [len(pooled.cloud(n).points) for n in pooled.train_names]
+    assert all(0 <= i < sizes[s] for s, i in pairs.tolist())
+    with pytest.raises(ValueError, match="datamodule.draws='random'"):
+        PatchDataModule(tiny_benchmark, 32, 20, 16, draws="random")
+
+
 def _draw(loader) -> torch.Tensor:
     return torch.cat([torch.stack([b["shape"], b["index"]], 1) for b in loader])
 

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from ablate.geometry.jet import JetFit, fit_jet, num_coefficients
+from ablate.geometry.jet import fit_weights, JetFit, fit_jet, num_coefficients
 
 DT = torch.float64
 
@@ -77,15 +77,24 @@ def test_weights_matter_and_zero_weight_drops_outlier():
     assert (fit_jet(points, None, 2).coefficients - coef).abs().max() > 1e-2
 
 
-def test_fallback_to_uniform_when_too_few_weights():
+@pytest.mark.parametrize("fallback_count, kept", [(18, {17: False, 18: True, 19: True}),
+                                                   (19, {17: False, 18: False, 19: True})])
+def test_fallback_rule_at_17_18_19_valid_weights(fallback_count, kept):
+    """ablate's default keeps the weights at 18 valid ones; DeepFit's release (``valid_count > 18``,
+    fallback_count 19) only from 19. Weights at 1e-3 or below are not valid."""
     points, _, _ = _height_field(2, batch=1, n=40)
     points[..., 2] += 0.01 * torch.randn(1, 40, dtype=DT)  # noisy: the weights change the fit
     uniform = fit_jet(points, None, 2)
-    few = torch.zeros(1, 40, dtype=DT)
-    few[0, :17] = 1.0  # 17 < 18 weights above 1e-3: DeepFit's rule -> uniform
-    torch.testing.assert_close(fit_jet(points, few, 2).coefficients, uniform.coefficients)
-    few[0, 17] = 1.0  # 18: the weights are used
-    assert not torch.allclose(fit_jet(points, few, 2).normal, uniform.normal)
+    for valid, weighted in kept.items():
+        w = torch.full((1, 40), 1e-3, dtype=DT)  # at the threshold: not valid
+        w[0, :valid] = torch.linspace(0.2, 1.0, valid, dtype=DT)
+        fit = fit_jet(points, w, 2, fallback_count=fallback_count)
+        if weighted:
+            assert not torch.allclose(fit.normal, uniform.normal), valid
+            torch.testing.assert_close(fit.coefficients, fit_jet(points, w, 2, fallback_count=0).coefficients)
+        else:
+            torch.testing.assert_close(fit.coefficients, uniform.coefficients, msg=f"{valid} valid weights")
+        assert torch.equal(fit_weights(w, w, 6, fallback_count).eq(1).all(), torch.tensor(not weighted))
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4])

@@ -14,14 +14,15 @@ def test_shapes_and_dims_scale_with_width(quadric_patches):
     assert out.rotation.shape == (4, 3, 3)
     assert out.point_features.shape == (4, 32, 16)
     assert out.global_feature.shape == (4, 256)
-    assert out.feature_transform.shape == (4, 16, 16)
+    assert out.transforms["feature"].shape == (4, 16, 16)
+    assert out.transforms["point"] is out.rotation
 
 
 def test_without_transforms_rotation_is_identity(quadric_patches):
     net = PointNetBackbone(width=0.125, point_transform=False, feature_transform=False)
     patch = quadric_patches(3, 16)
     out = net(patch)
-    assert out.feature_transform is None
+    assert out.transforms == {}
     torch.testing.assert_close(out.rotation, torch.eye(3).expand(3, 3, 3))
     torch.testing.assert_close(out.points, patch)
 
@@ -30,7 +31,18 @@ def test_transforms_start_at_identity(quadric_patches):
     net = PointNetBackbone(width=0.125)
     out = net(quadric_patches(3, 16))
     torch.testing.assert_close(out.rotation, torch.eye(3).expand(3, 3, 3))
-    torch.testing.assert_close(out.feature_transform, torch.eye(8).expand(3, 8, 8))
+    torch.testing.assert_close(out.transforms["feature"], torch.eye(8).expand(3, 8, 8))
+
+
+def test_default_stn_init_does_not_start_at_identity(quadric_patches):
+    """stn_init=default (DeepFit's release) keeps PyTorch's init of the output layers."""
+    torch.manual_seed(0)
+    net = PointNetBackbone(width=0.125, stn_init="default")
+    out = net(quadric_patches(3, 16))
+    assert not torch.allclose(out.transforms["feature"], torch.eye(8).expand(3, 8, 8), atol=1e-2)
+    assert not torch.allclose(out.rotation, torch.eye(3).expand(3, 3, 3), atol=1e-3)
+    with pytest.raises(ValueError, match="backbone.stn_init='ones'"):
+        PointNetBackbone(width=0.125, stn_init="ones")
 
 
 def test_qstn_output_is_a_rotation(quadric_patches):

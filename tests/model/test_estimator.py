@@ -44,7 +44,7 @@ def test_output_shapes_with_update_and_topk(quadric_patches):
     assert out.selected_index.shape == (4, 10) and out.fitted_points.shape == (4, 10, 3)
     torch.testing.assert_close(out.normal.norm(dim=-1), torch.ones(4))
     torch.testing.assert_close(out.selected_weights, out.weights.gather(1, out.selected_index))
-    assert set(out.transforms) == {"feature"}
+    assert set(out.transforms) == {"point", "feature"}
 
 
 def test_topk_with_k_equal_r_is_no_selection(quadric_patches):

@@ -5,18 +5,19 @@ from ablate.model.estimator import EstimatorOutput
 from ablate.model.losses import DeepFitLoss, orthogonality_error
 
 
-def output(normal, point_normals, weights, transforms=None):
+def output(normal, point_normals, weights, transforms=None, index=None):
     b, k, _ = point_normals.shape
+    selected = weights if index is None else weights.gather(1, index)
     return EstimatorOutput(
         normal=normal,
         point_normals=point_normals,
         weights=weights,
-        selected_weights=weights,
-        selected_index=None,
+        selected_weights=selected,
+        selected_index=index,
         fitted_points=torch.zeros(b, k, 3),
         transforms=transforms or {},
-        patch_points=torch.zeros(b, k, 3),
-        updated_points=torch.zeros(b, k, 3),
+        patch_points=torch.zeros(b, weights.shape[1], 3),
+        updated_points=torch.zeros(b, weights.shape[1], 3),
     )
 
 
@@ -24,13 +25,22 @@ def unit(x):
     return x / x.norm(dim=-1, keepdim=True)
 
 
-def test_terms_match_the_formulas():
-    torch.manual_seed(0)
-    normal, point_normals, gt = unit(torch.randn(4, 3)), unit(torch.randn(4, 6, 3)), unit(torch.randn(4, 3))
-    w = torch.rand(4, 6) + 0.01
-    a = torch.randn(4, 5, 5)
+def batch(seed=0, b=4, n=6, d=5):
+    """A fixed small batch: estimates, ground truth, weights, a 3x3 rotation and a dxd matrix."""
+    g = torch.Generator().manual_seed(seed)
+    normal, point_normals = unit(torch.randn(b, 3, generator=g)), unit(torch.randn(b, n, 3, generator=g))
+    gt, own = unit(torch.randn(b, 3, generator=g)), unit(torch.randn(b, n, 3, generator=g))
+    w = torch.rand(b, n, generator=g) + 0.01
+    rotation, _ = torch.linalg.qr(torch.randn(b, 3, 3, generator=g))
+    return normal, point_normals, gt, own, w, rotation, torch.randn(b, d, d, generator=g)
+
+
+def test_present_loss_terms_match_the_papers_formulas():
+    """loss=deepfit: no factor on the centre term, neighbours against the centre's normal,
+    A Aᵀ − I on the feature transform only (the QSTN term's weight is 0)."""
+    normal, point_normals, gt, own, w, rotation, a = batch()
     loss = DeepFitLoss(alpha1=2.0, alpha2=3.0)
-    got = loss(output(normal, point_normals, w, {"feature": a}), gt)
+    got = loss(output(normal, point_normals, w, {"point": rotation, "feature": a}), gt, own)
     center = torch.linalg.cross(gt, normal).norm(dim=-1).mean()
     sin_j = torch.linalg.cross(gt.unsqueeze(1).expand_as(point_normals), point_normals).norm(dim=-1)
     neighbors = 0.25 * (w * sin_j).mean() - 0.05 * w.log().mean()
@@ -42,19 +52,85 @@ def test_terms_match_the_formulas():
     assert all(v.shape == () for v in got.values())
 
 
-def test_point_transform_uses_its_own_constant():
-    a = torch.randn(2, 3, 3)
-    out = output(torch.tensor([[0.0, 0, 1]] * 2), torch.tensor([[[0.0, 0, 1]]] * 2), torch.ones(2, 1), {"point": a})
-    torch.testing.assert_close(DeepFitLoss()(out, out.normal)["reg"], 0.1 * orthogonality_error(a))
+def test_release_loss_terms_match_deepfits_compute_loss():
+    """loss=deepfit_release, written the way train_n_est.py's compute_loss computes it."""
+    normal, point_normals, gt, own, w, rotation, a = batch(seed=1)
+    loss = DeepFitLoss(center=0.5, neighbor_target="own", transform_form="elementwise", point_transform=0.1)
+    got = loss(output(normal, point_normals, w, {"point": rotation, "feature": a}), gt, own)
+    mse = torch.nn.MSELoss()
+    normal_loss = 0.5 * torch.norm(torch.cross(normal, gt, dim=-1), p=2, dim=1).mean()
+    consistency = 0.25 * torch.mean(w * torch.norm(torch.cross(point_normals, own, dim=-1), p=2, dim=2))
+    regularizer = -0.05 * torch.mean(w.log())
+    trans = 0.1 * mse(rotation * rotation.permute(0, 2, 1), torch.eye(3).expand(4, 3, 3))
+    trans = trans + 0.01 * mse(a * a.permute(0, 2, 1), torch.eye(5).expand(4, 5, 5))
+    torch.testing.assert_close(got["total"], normal_loss + consistency + regularizer + trans)
+    torch.testing.assert_close(got["neighbors"], consistency + regularizer)
+    torch.testing.assert_close(got["reg"], trans)
+    torch.testing.assert_close(0.5 * got["center"], normal_loss)
+
+
+def test_each_release_setting_changes_only_its_term():
+    normal, point_normals, gt, own, w, rotation, a = batch(seed=2)
+    out = output(normal, point_normals, w, {"point": rotation, "feature": a})
+    base = DeepFitLoss()(out, gt, own)
+    changed = {
+        "center": DeepFitLoss(center=0.5)(out, gt, own),
+        "neighbor_target": DeepFitLoss(neighbor_target="own")(out, gt, own),
+        "transform_form": DeepFitLoss(transform_form="elementwise")(out, gt, own),
+        "point_transform": DeepFitLoss(transform_form="elementwise", point_transform=0.1)(out, gt, own),
+    }
+    torch.testing.assert_close(changed["center"]["total"], base["total"] - 0.5 * base["center"])
+    assert changed["neighbor_target"]["neighbors"] != base["neighbors"]
+    torch.testing.assert_close(changed["neighbor_target"]["reg"], base["reg"])
+    torch.testing.assert_close(changed["transform_form"]["neighbors"], base["neighbors"])
+    assert changed["transform_form"]["reg"] != base["reg"]
+    # A rotation is orthogonal, but R ∘ Rᵀ is not the identity: the released QSTN term is not zero.
+    assert changed["point_transform"]["reg"] > changed["transform_form"]["reg"]
+
+
+def test_product_form_qstn_term_is_zero_and_elementwise_is_not():
+    _, _, _, _, _, rotation, _ = batch(seed=3)
+    assert orthogonality_error(rotation).item() == pytest.approx(0, abs=1e-12)
+    assert orthogonality_error(rotation, "elementwise").item() > 1e-3
+
+
+def test_own_target_reaches_the_loss_for_every_fitted_point_and_only_those():
+    """With top-k, the kept points' own normals enter the consistency term, the others' do not."""
+    normal, _, gt, own, w, rotation, a = batch(seed=4, n=8)
+    index = torch.tensor([[0, 3, 5], [7, 1, 2], [4, 6, 0], [2, 5, 7]])
+    point_normals = unit(torch.randn(4, 3, 3, generator=torch.Generator().manual_seed(9)))
+    own = own.clone().requires_grad_(True)
+    got = DeepFitLoss(neighbor_target="own")(output(normal, point_normals, w, index=index), gt, own)
+    got["total"].backward()
+    reached = own.grad.norm(dim=-1) > 0
+    expected = torch.zeros(4, 8, dtype=torch.bool).scatter_(1, index, True)
+    assert torch.equal(reached, expected)
+    # And the target of a kept point is that point's own normal: equal normals give a zero sine.
+    exact = DeepFitLoss(neighbor_target="own", log_weight=0.0)(
+        output(normal, own.detach().gather(1, index.unsqueeze(-1).expand(-1, -1, 3)), w, index=index), gt, own.detach())
+    assert exact["neighbors"].item() == pytest.approx(0, abs=1e-6)
+
+
+def test_own_target_without_point_normals_is_refused():
+    normal, point_normals, gt, _, w, _, _ = batch()
+    with pytest.raises(ValueError, match="neighbor_target=own needs"):
+        DeepFitLoss(neighbor_target="own")(output(normal, point_normals, w), gt)
+
+
+@pytest.mark.parametrize("key, value", [("neighbor_target", "query"), ("transform_form", "matrix")])
+def test_unknown_forms_are_refused_by_key(key, value):
+    with pytest.raises(ValueError, match=f"loss.{key}='{value}'"):
+        DeepFitLoss(**{key: value})
 
 
 def test_unoriented_and_zero_when_exact():
     n = unit(torch.randn(3, 3))
     out = output(n, n.unsqueeze(1).expand(3, 4, 3), torch.ones(3, 4))
     for gt in (n, -n):
-        got = DeepFitLoss()(out, gt)
-        assert got["center"].item() == pytest.approx(0, abs=1e-6)
-        assert got["neighbors"].item() == pytest.approx(0, abs=1e-6)  # w = 1: log w = 0
+        for loss in (DeepFitLoss(), DeepFitLoss(neighbor_target="own")):
+            got = loss(out, gt, gt.unsqueeze(1).expand(3, 4, 3))
+            assert got["center"].item() == pytest.approx(0, abs=1e-6)
+            assert got["neighbors"].item() == pytest.approx(0, abs=1e-6)  # w = 1: log w = 0
 
 
 def test_orthogonality_error_vanishes_on_rotations_only():

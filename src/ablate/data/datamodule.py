@@ -4,6 +4,7 @@ Every batch is a dict:
   "points"   (B, r, 3) float32  patch in its local frame (see ablate.data.patches)
   "normal"   (B, 3)    float32  ground-truth normal of the query point in the local frame
                                  (gt_world @ rotation)
+  "point_normals" (B, r, 3) float32  ground-truth normals of the patch points, same frame
   "rotation" (B, 3, 3) float32  local -> world is ``@ rotation.T`` (ablate.data.patches.to_world)
   "shape"    (B,)      int64    index into the loader's names: train_names, val_names or test_names
   "index"    (B,)      int64    index of the query point in its cloud
@@ -25,6 +26,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 from ablate.data.patches import PatchExtractor
 from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
 
+DRAWS = ("per_shape", "pooled")  # how training patch centres are drawn (PatchDataModule)
 # Tags that separate the random streams of the train and validation draws of one seed.
 _TRAIN_STREAM, _VAL_STREAM = 0, 1
 
@@ -60,6 +62,7 @@ class PatchBatches(Dataset):
         out = {
             "points": torch.empty(b, self.r, 3),
             "normal": torch.empty(b, 3),
+            "point_normals": torch.empty(b, self.r, 3),
             "rotation": torch.empty(b, 3, 3),
             "shape": torch.from_numpy(pairs[:, 0].copy()),
             "index": torch.from_numpy(pairs[:, 1].copy()),
@@ -69,11 +72,13 @@ class PatchBatches(Dataset):
             name = self.names[s]
             query = pairs[rows, 1]
             patches = self.store.extractor(name).extract(query, self.r)
-            gt = torch.from_numpy(self.store.cloud(name).normals[query])
+            normals = self.store.cloud(name).normals
+            gt = torch.from_numpy(normals[query])
             rows_t = torch.from_numpy(rows)
             out["points"][rows_t] = patches.points
             out["rotation"][rows_t] = patches.rotation
             out["normal"][rows_t] = (gt.unsqueeze(1) @ patches.rotation).squeeze(1)
+            out["point_normals"][rows_t] = torch.from_numpy(normals[patches.neighbor_idx.numpy()]) @ patches.rotation
         return out
 
 
@@ -111,7 +116,10 @@ class PatchDataModule(lightning.LightningDataModule):
     """Patches of a benchmark folder for training, validation and testing.
 
     root: the PCPNet-format folder; points_per_patch: r; patches_per_shape: random query points
-    drawn per training cloud and epoch (seeded by (seed, epoch)); eval_points: None = all
+    drawn per training cloud and epoch (seeded by (seed, epoch)); draws: "per_shape" draws
+    exactly that many from every cloud, "pooled" draws as many in all (training clouds ×
+    patches_per_shape) from all clouds' points together without replacement, as DeepFit's
+    release does, so a cloud's share varies and grows with its size; eval_points: None = all
     ``.pidx`` points of a test shape, an int = the first ``eval_points`` entries of each shape's
     ``.pidx`` (already a random draw, the same positions for every cloud built together);
     val_patches_per_shape: a fixed seeded draw per validation cloud (the validation list, or
@@ -129,8 +137,12 @@ class PatchDataModule(lightning.LightningDataModule):
         val_patches_per_shape: int = 100,
         num_workers: int = 0,
         cache_dir=None,
+        draws: str = "per_shape",
     ):
         super().__init__()
+        if draws not in DRAWS:
+            raise ValueError(f"datamodule.draws={draws!r}: expected one of {', '.join(DRAWS)}")
+        self.draws = draws
         self.root = root
         self.r = points_per_patch
         self.patches_per_shape = patches_per_shape
@@ -205,8 +217,17 @@ class PatchDataModule(lightning.LightningDataModule):
             pairs.append(np.column_stack([np.full(per_shape, s), idx]))
         return np.concatenate(pairs).astype(np.int64)
 
+    def _pooled_pairs(self, names: list[str], per_shape: int, seed_seq: list[int]) -> np.ndarray:
+        sizes = np.array([len(self.cloud(name).points) for name in names])
+        total = int(sizes.sum())
+        count = len(names) * per_shape
+        flat = np.random.default_rng(seed_seq).choice(total, count, replace=count > total)
+        shape = np.searchsorted(np.cumsum(sizes), flat, side="right")
+        return np.column_stack([shape, flat - (np.cumsum(sizes) - sizes)[shape]]).astype(np.int64)
+
     def _train_pairs(self, epoch: int) -> np.ndarray:
-        pairs = self._random_pairs(self.train_names, self.patches_per_shape, [self.seed, _TRAIN_STREAM, epoch])
+        draw = self._random_pairs if self.draws == "per_shape" else self._pooled_pairs
+        pairs = draw(self.train_names, self.patches_per_shape, [self.seed, _TRAIN_STREAM, epoch])
         return pairs[np.random.default_rng([self.seed, _TRAIN_STREAM, epoch, 1]).permutation(len(pairs))]
 
     def _val_pairs(self, epoch: int) -> np.ndarray:

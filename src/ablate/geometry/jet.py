@@ -14,9 +14,11 @@ Numerics (all in float64, results cast back to the input dtype):
   patch, unweighted, exactly as CGAL's Monge_via_jet_fitting and DeepFit do; the coefficients are
   unscaled afterwards (beta_{a,b} / h^(a+b)). h is floored at 1e-12 so an all-zero patch stays
   finite (its scaled coordinates are zero whatever h is).
-* Weight fallback (DeepFit's rule, made explicit): a patch is fitted with uniform weights when
-  fewer than ``min(FALLBACK_COUNT, N)`` of its weights, or fewer than N_n, exceed
-  ``FALLBACK_WEIGHT`` -- too few points to pin down the jet; all-zero weights are the extreme case.
+* Weight fallback: a patch is fitted with uniform weights when fewer than
+  ``min(fallback_count, N)`` of its weights, or fewer than N_n, exceed ``fallback_weight`` -- too
+  few points to pin down the jet; all-zero weights are the extreme case. DeepFit's release keeps
+  the weights only when *more than* 18 exceed 1e-3 (fallback_count 19); the default keeps them
+  at 18.
 * Solve: normal equations (M^T W M + lambda I) beta = M^T W z with a Tikhonov ridge
   lambda = 1e-12 * trace(M^T W M) / N_n + 1e-300, solved by batched LU. In the scaled coordinates
   M^T W M is well conditioned for a sensible patch, so the ridge changes beta by ~1e-12
@@ -31,7 +33,7 @@ from dataclasses import dataclass
 import torch
 
 
-FALLBACK_WEIGHT = 1e-3
+FALLBACK_WEIGHT = 1e-3  # defaults of fit_jet's fallback_weight and fallback_count
 FALLBACK_COUNT = 18
 _RIDGE_REL = 1e-12
 _RIDGE_ABS = 1e-300
@@ -72,23 +74,27 @@ class JetFit:
     point_normals: torch.Tensor
 
 
-def _fit_weights(weights: torch.Tensor | None, like: torch.Tensor, n_coef: int) -> torch.Tensor:
-    """Non-negative float64 weights (B, N), uniform where the module's fallback rule applies."""
+def fit_weights(weights: torch.Tensor | None, like: torch.Tensor, n_coef: int,
+                fallback_count: int = FALLBACK_COUNT, fallback_weight: float = FALLBACK_WEIGHT) -> torch.Tensor:
+    """Non-negative float64 weights (B, N), uniform where the fallback rule (module docstring)
+    applies. like: (B, N) float64, the shape and dtype of uniform weights."""
     ones = torch.ones_like(like)
     if weights is None:
         return ones
     w = weights.double().clamp_min(0)
-    valid = (w > FALLBACK_WEIGHT).sum(-1, keepdim=True)
-    needed = max(min(FALLBACK_COUNT, w.shape[-1]), n_coef)
+    valid = (w > fallback_weight).sum(-1, keepdim=True)
+    needed = max(min(fallback_count, w.shape[-1]), n_coef)
     return torch.where(valid >= needed, w, ones)
 
 
-def fit_jet(points: torch.Tensor, weights: torch.Tensor | None, order: int) -> JetFit:
+def fit_jet(points: torch.Tensor, weights: torch.Tensor | None, order: int,
+            fallback_count: int = FALLBACK_COUNT, fallback_weight: float = FALLBACK_WEIGHT) -> JetFit:
     """Weighted least-squares n-jet of each patch, differentiable w.r.t. points and weights.
 
     points: (B, N, 3) in the patch's local frame, query at the origin (z = f(x, y)).
     weights: (B, N) non-negative, or None for uniform.
     order: jet order n in 1..4.
+    fallback_count, fallback_weight: the uniform-weight fallback (module docstring).
     Returns a :class:`JetFit`; see the module docstring for preconditioning, fallback and ridge.
     """
     n_coef = num_coefficients(order)
@@ -103,7 +109,7 @@ def fit_jet(points: torch.Tensor, weights: torch.Tensor | None, order: int) -> J
     xp, yp = _powers(xs, order), _powers(ys, order)
     m = torch.stack([xp[a] * yp[b] for a, b in exps], -1)  # (B, N, N_n)
 
-    w = _fit_weights(weights, x, n_coef)
+    w = fit_weights(weights, x, n_coef, fallback_count, fallback_weight)
     mw = m * w.unsqueeze(-1)
     lhs = mw.transpose(-1, -2) @ m  # (B, N_n, N_n)
     rhs = mw.transpose(-1, -2) @ z.unsqueeze(-1)  # (B, N_n, 1)

@@ -92,22 +92,30 @@ class PooledLayer(nn.Module):
         return torch.relu(pooled) if self.activation else pooled
 
 
+STN_INITS = ("zero", "default")
+
+
 class TransformNet(nn.Module):
     """PointNet regressor of a transform: MLP C-64-128-1024 + max-pool, FC 512-256-out.
 
-    The output layer starts at zero, so the transform starts exactly at the
-    identity the caller adds to it. forward: (B, N, C) -> (B, out_dim).
+    output_init "zero" starts the output layer at zero, so the transform starts exactly at the
+    identity the caller adds to it; "default" keeps PyTorch's initialisation of that layer (as
+    DeepFit's release does), so each patch starts at the identity plus a random offset.
+    forward: (B, N, C) -> (B, out_dim).
     """
 
-    def __init__(self, in_dim: int, out_dim: int, width: float = 1.0):
+    def __init__(self, in_dim: int, out_dim: int, width: float = 1.0, output_init: str = "zero"):
         super().__init__()
+        if output_init not in STN_INITS:
+            raise ValueError(f"backbone.stn_init={output_init!r}: expected one of {', '.join(STN_INITS)}")
         s = lambda c: scaled(c, width)  # noqa: E731
         self.points = SharedMLP([in_dim, s(64), s(128)])
         self.pool = PooledLayer(s(128), s(1024))
         self.head = SharedMLP([s(1024), s(512), s(256)])
         self.out = nn.Linear(s(256), out_dim)
-        nn.init.zeros_(self.out.weight)
-        nn.init.zeros_(self.out.bias)
+        if output_init == "zero":
+            nn.init.zeros_(self.out.weight)
+            nn.init.zeros_(self.out.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.out(self.head(self.pool(self.points(x))))
@@ -125,11 +133,12 @@ def quaternion_to_rotation(q: torch.Tensor) -> torch.Tensor:
 
 
 class QuaternionSTN(nn.Module):
-    """Quaternion spatial transformer: patch (B, N, 3) -> rotation (B, 3, 3), identity at init."""
+    """Quaternion spatial transformer: patch (B, N, 3) -> rotation (B, 3, 3), the identity
+    quaternion plus the regressed offset (exactly the identity at init with output_init "zero")."""
 
-    def __init__(self, width: float = 1.0):
+    def __init__(self, width: float = 1.0, output_init: str = "zero"):
         super().__init__()
-        self.net = TransformNet(3, 4, width)
+        self.net = TransformNet(3, 4, width, output_init)
         self.register_buffer("identity", torch.tensor([1.0, 0.0, 0.0, 0.0]), persistent=False)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
@@ -137,12 +146,13 @@ class QuaternionSTN(nn.Module):
 
 
 class FeatureSTN(nn.Module):
-    """Feature transformer: point features (B, N, C) -> matrix (B, C, C), identity at init."""
+    """Feature transformer: point features (B, N, C) -> matrix (B, C, C), the identity plus the
+    regressed offset (exactly the identity at init with output_init "zero")."""
 
-    def __init__(self, dim: int, width: float = 1.0):
+    def __init__(self, dim: int, width: float = 1.0, output_init: str = "zero"):
         super().__init__()
         self.dim = dim
-        self.net = TransformNet(dim, dim * dim, width)
+        self.net = TransformNet(dim, dim * dim, width, output_init)
         self.register_buffer("identity", torch.eye(dim), persistent=False)
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
@@ -157,14 +167,16 @@ class BackboneOutput:
     rotation: (B, 3, 3) the QSTN rotation (identity without a point transform).
     point_features: (B, N, Cp) per-point features (after the feature transform).
     global_feature: (B, Cg) max-pooled patch feature.
-    feature_transform: (B, Cp, Cp) the feature STN's matrix, or None.
+    transforms: the learned transforms by name, for the loss's orthogonality terms: "point"
+        (B, 3, 3) the QSTN rotation, "feature" (B, Cp, Cp) the feature STN's matrix, each
+        present only if that transformer is.
     """
 
     points: torch.Tensor
     rotation: torch.Tensor
     point_features: torch.Tensor
     global_feature: torch.Tensor
-    feature_transform: torch.Tensor | None
+    transforms: dict[str, torch.Tensor]
 
 
 class PointNetBackbone(nn.Module):
@@ -172,34 +184,36 @@ class PointNetBackbone(nn.Module):
 
     QSTN -> MLP 3-64-64 (point features) -> optional 64x64 feature STN ->
     MLP 64-128-1024 (no ReLU on the last layer, as PointNet) -> max-pool.
+    stn_init: how both transformers' output layers start (TransformNet's output_init).
     forward: points (B, N, 3) -> BackboneOutput. The global feature is
     invariant to the order of the patch points; point features follow it.
     """
 
-    def __init__(self, width: float = 1.0, point_transform: bool = True, feature_transform: bool = True):
+    def __init__(self, width: float = 1.0, point_transform: bool = True, feature_transform: bool = True,
+                 stn_init: str = "zero"):
         super().__init__()
         s = lambda c: scaled(c, width)  # noqa: E731
         self.point_dim = s(64)
         self.global_dim = s(1024)
-        self.qstn = QuaternionSTN(width) if point_transform else None
+        self.qstn = QuaternionSTN(width, stn_init) if point_transform else None
         self.local = SharedMLP([3, s(64), self.point_dim])
-        self.fstn = FeatureSTN(self.point_dim, width) if feature_transform else None
+        self.fstn = FeatureSTN(self.point_dim, width, stn_init) if feature_transform else None
         self.encoder = SharedMLP([self.point_dim, s(128)])
         self.pool = PooledLayer(s(128), self.global_dim, activation=False)  # PointNet: no ReLU before the pool
 
     def forward(self, points: torch.Tensor) -> BackboneOutput:
+        transforms: dict[str, torch.Tensor] = {}
         if self.qstn is not None:
-            rotation = self.qstn(points)
+            rotation = transforms["point"] = self.qstn(points)
             points = points @ rotation
         else:
             rotation = torch.eye(3, dtype=points.dtype, device=points.device).expand(points.shape[0], 3, 3)
         features = self.local(points)
-        transform = None
         if self.fstn is not None:
-            transform = self.fstn(features)
-            features = features @ transform
+            transforms["feature"] = self.fstn(features)
+            features = features @ transforms["feature"]
         global_feature = self.pool(self.encoder(features))
-        return BackboneOutput(points, rotation, features, global_feature, transform)
+        return BackboneOutput(points, rotation, features, global_feature, transforms)
 
 
 def no_backbone(width: float = 1.0) -> None:

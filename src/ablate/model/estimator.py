@@ -25,9 +25,8 @@ class EstimatorOutput:
     fitted_points: (B, K, 3) the fitted points (after update and selection), QSTN frame.
     patch_points: (B, N, 3) every patch point before the update, QSTN frame.
     updated_points: (B, N, 3) every patch point after the update, QSTN frame.
-    transforms: name -> (B, d, d) matrices to regularise towards orthogonality. The QSTN
-        rotation is orthogonal by construction and is not listed (as in DeepFit);
-        the feature STN's matrix is listed as "feature".
+    transforms: name -> (B, d, d) the backbone's learned transforms, for the loss's
+        orthogonality terms: "point" the QSTN rotation, "feature" the feature STN's matrix.
     """
 
     normal: torch.Tensor
@@ -85,10 +84,8 @@ class NormalEstimator(nn.Module):
             rotation, features, global_feature = None, points, None  # uniform weights only use the shape
         else:
             out = self.backbone(points)
-            points, rotation = out.points, out.rotation
+            points, rotation, transforms = out.points, out.rotation, out.transforms
             features, global_feature = out.point_features, out.global_feature
-            if out.feature_transform is not None:
-                transforms["feature"] = out.feature_transform
         weights = self.weighting(features, global_feature)
         patch_points, points = points, self.update(points, features)
         index = self.selection(weights)

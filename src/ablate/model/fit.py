@@ -5,25 +5,26 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ablate.geometry.jet import fit_jet
+from ablate.geometry.jet import FALLBACK_COUNT, FALLBACK_WEIGHT, fit_jet
 from ablate.geometry.pca import pca_normals
 
 
 class JetFitter(nn.Module):
-    """Weighted n-jet fit (paper Sec. IV-E), order 1-4.
+    """Weighted n-jet fit (paper Sec. IV-E), order 1-4, with geometry/jet.py's uniform-weight
+    fallback (fallback_count, fallback_weight).
 
     forward: points (B, K, 3) in a frame with the query at the origin, weights (B, K)
     -> (normal (B, 3) at the origin, point_normals (B, K, 3) at each point), unit.
     """
 
-    def __init__(self, order: int):
+    def __init__(self, order: int, fallback_count: int = FALLBACK_COUNT, fallback_weight: float = FALLBACK_WEIGHT):
         super().__init__()
         if order not in (1, 2, 3, 4):
             raise ValueError(f"jet order must be 1-4, got {order}")
-        self.order = order
+        self.order, self.fallback_count, self.fallback_weight = order, fallback_count, fallback_weight
 
     def forward(self, points: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        fit = fit_jet(points, weights, self.order)
+        fit = fit_jet(points, weights, self.order, self.fallback_count, self.fallback_weight)
         return fit.normal.to(points.dtype), fit.point_normals.to(points.dtype)
 
 

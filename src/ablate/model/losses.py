@@ -1,4 +1,18 @@
-"""DeepFit's training loss (paper Sec. IV-F) for unoriented normals."""
+"""DeepFit's training loss (paper Sec. IV-F) for unoriented normals, in two variants.
+
+``loss=deepfit`` (ablate's default) follows the paper's text; ``loss=deepfit_release`` sets the
+constants and forms of DeepFit's released ``compute_loss`` (sitzikbs/DeepFit, train_n_est.py).
+They differ in three settings of this one class:
+
+- ``center``: the factor of the centre-normal sin loss (release 0.5, the paper's text none);
+- ``neighbor_target``: what each fitted point's jet normal is compared with -- ``center``, the
+  query point's ground-truth normal, or ``own``, that point's own ground-truth normal (release);
+- ``transform_form``: ``product``, mean((A Aᵀ − I)²), the orthogonality the paper's text names,
+  or ``elementwise``, mean((A ∘ Aᵀ − I)²), the released term; with the weights
+  ``point_transform`` (the QSTN rotation) and ``feature_transform`` (the 64×64 feature STN).
+  A rotation has A Aᵀ = I exactly, so in the product form the QSTN term is zero and
+  ``loss=deepfit`` gives it weight 0; the elementwise form is not zero for a rotation.
+"""
 
 from __future__ import annotations
 
@@ -7,51 +21,85 @@ from torch import nn
 
 from ablate.model.estimator import EstimatorOutput
 
+NEIGHBOR_TARGETS = ("center", "own")
+TRANSFORM_FORMS = ("product", "elementwise")
+
 
 def sin_angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """|a × b| for unit vectors (..., 3): the sine of their angle, blind to either sign."""
     return torch.linalg.cross(a, b, dim=-1).norm(dim=-1)
 
 
-def orthogonality_error(matrix: torch.Tensor) -> torch.Tensor:
-    """Mean squared entry of A Aᵀ − I over a batch (B, d, d) (DeepFit's MSE form)."""
+def orthogonality_error(matrix: torch.Tensor, form: str = "product") -> torch.Tensor:
+    """Mean squared entry of A Aᵀ − I (form "product") or A ∘ Aᵀ − I ("elementwise", the
+    released DeepFit term) over a batch (B, d, d): MSE against the identity."""
     eye = torch.eye(matrix.shape[-1], dtype=matrix.dtype, device=matrix.device)
-    return (matrix @ matrix.transpose(1, 2) - eye).square().mean()
+    transposed = matrix.transpose(1, 2)
+    product = matrix @ transposed if form == "product" else matrix * transposed
+    return (product - eye).square().mean()
 
 
 class DeepFitLoss(nn.Module):
-    """L = L_center + α1·L_neighbors + α2·L_reg.
+    """L = center·L_center + α1·L_neighbors + α2·L_reg.
 
     L_center = mean |N_gt × N̂|.
-    L_neighbors = consistency·mean(w̃_j |N_gt × N_j|) − log_weight·mean(log w̃_j) over the fitted points.
-    L_reg = Σ constant[name]·mean((A Aᵀ − I)²) over the estimator's transforms,
-    constants ``point_transform`` for "point" and ``feature_transform`` for "feature".
-    forward: output, normal_gt (B, 3) unit in the input frame, any sign
-    -> dict(total, center, neighbors, reg) of scalar tensors.
+    L_neighbors = consistency·mean(w̃_j |T_j × N_j|) − log_weight·mean(log w̃_j) over the fitted
+    points j, with T_j the centre's ground-truth normal (neighbor_target "center") or point j's
+    own (neighbor_target "own").
+    L_reg = Σ weight[name]·orthogonality_error(A_name, transform_form) over the estimator's
+    transforms: "point" (the QSTN rotation) weighted by point_transform, "feature" by
+    feature_transform; a zero weight skips its term.
+    forward: output, normal_gt (B, 3) unit in the input frame, any sign, point_normals_gt
+    (B, N, 3) the ground-truth normals of every patch point in the same frame (needed for
+    neighbor_target "own") -> dict(total, center, neighbors, reg) of scalar tensors.
     """
 
     def __init__(
         self,
         alpha1: float = 1.0,
         alpha2: float = 1.0,
+        center: float = 1.0,
         consistency: float = 0.25,
         log_weight: float = 0.05,
-        point_transform: float = 0.1,
+        neighbor_target: str = "center",
+        transform_form: str = "product",
+        point_transform: float = 0.0,
         feature_transform: float = 0.01,
     ):
         super().__init__()
-        self.alpha1, self.alpha2 = alpha1, alpha2
+        if neighbor_target not in NEIGHBOR_TARGETS:
+            raise ValueError(f"loss.neighbor_target={neighbor_target!r}: expected one of {', '.join(NEIGHBOR_TARGETS)}")
+        if transform_form not in TRANSFORM_FORMS:
+            raise ValueError(f"loss.transform_form={transform_form!r}: expected one of {', '.join(TRANSFORM_FORMS)}")
+        self.alpha1, self.alpha2, self.center = alpha1, alpha2, center
         self.consistency, self.log_weight = consistency, log_weight
+        self.neighbor_target, self.transform_form = neighbor_target, transform_form
         self.transform_weight = {"point": point_transform, "feature": feature_transform}
 
-    def forward(self, output: EstimatorOutput, normal_gt: torch.Tensor) -> dict[str, torch.Tensor]:
-        gt = normal_gt.to(output.normal.dtype)
+    def forward(self, output: EstimatorOutput, normal_gt: torch.Tensor,
+                point_normals_gt: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        dtype = output.normal.dtype
+        gt = normal_gt.to(dtype)
         center = sin_angle(gt, output.normal).mean()
         w = output.selected_weights
-        neighbour_sin = sin_angle(gt.unsqueeze(1), output.point_normals)
+        neighbour_sin = sin_angle(self._neighbor_targets(output, gt, point_normals_gt), output.point_normals)
         neighbors = self.consistency * (w * neighbour_sin).mean() - self.log_weight * w.log().mean()
         reg = center.new_zeros(())
         for name, matrix in output.transforms.items():
-            reg = reg + self.transform_weight[name] * orthogonality_error(matrix)
-        total = center + self.alpha1 * neighbors + self.alpha2 * reg
+            if self.transform_weight[name]:
+                reg = reg + self.transform_weight[name] * orthogonality_error(matrix, self.transform_form)
+        total = self.center * center + self.alpha1 * neighbors + self.alpha2 * reg
         return {"total": total, "center": center, "neighbors": neighbors, "reg": reg}
+
+    def _neighbor_targets(self, output: EstimatorOutput, gt: torch.Tensor,
+                          point_normals_gt: torch.Tensor | None) -> torch.Tensor:
+        """The normal each fitted point's jet normal is compared with: (B, 1, 3) or (B, K, 3)."""
+        if self.neighbor_target == "center":
+            return gt.unsqueeze(1)
+        if point_normals_gt is None:
+            raise ValueError("loss.neighbor_target=own needs the patch points' ground-truth normals "
+                             "(the batch's point_normals)")
+        own = point_normals_gt.to(gt.dtype)
+        if output.selected_index is not None:  # the fitted points are the selected ones
+            own = own.gather(1, output.selected_index.unsqueeze(-1).expand(-1, -1, 3))
+        return own
