@@ -76,7 +76,7 @@ class DeepFitReference(nn.Module):
         g = self.encoder(f).amax(dim=2)
         concat = torch.cat([g.unsqueeze(2).expand(-1, -1, f.shape[2]), f], dim=1)
         self.weights = 0.01 + torch.sigmoid(self.head(concat).squeeze(1))
-        return BackboneOutput(x.transpose(1, 2), rotation, f.transpose(1, 2), g, transform)
+        return BackboneOutput(x.transpose(1, 2), rotation, f.transpose(1, 2), g, {"point": rotation, "feature": transform})
 
 
 class ReferenceWeighting(nn.Module):

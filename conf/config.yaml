@@ -1,7 +1,10 @@
 # The default run: DeepFit (the baseline) on the built-in procedural benchmark.
 # Experiments (conf/experiment/) state only how they differ from this; budgets
-# (conf/budget/) state only how they differ from DeepFit's published training,
-# which is what the values below are.
+# (conf/budget/) state only how they differ from the training schedule below, which is
+# that of DeepFit's release (epochs, patches, batch, Adam, LR steps). Where ablate's
+# baseline trains otherwise than the release (loss terms, weight decay, draws, fallback,
+# STN init), the key's comment gives the release's value; +experiment=deepfit_release sets
+# them all (README: "Differences from DeepFit's release").
 defaults:
   - data: procedural
   - backbone: pointnet
@@ -26,6 +29,7 @@ seed: 0
 learned: true             # a trained network (false: a classic fit, deterministic, not seeded)
 force: false              # run again from scratch, removing this config's earlier results
 threads: null             # torch threads per run (null: every CPU the run may use), whatever the launcher
+compile: false            # torch.compile the backbone (bench/bench_model.py: whether it pays on your device)
 checkpoint:
   every_n_train_steps: null  # also save checkpoints/last.ckpt every N steps (null: at epoch ends only)
 figures:

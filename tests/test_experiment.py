@@ -41,7 +41,7 @@ def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path)
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
 
 
-@pytest.mark.parametrize("experiment", ["baseline", "update", "topk", "full"])
+@pytest.mark.parametrize("experiment", ["baseline", "update", "topk", "full", "deepfit_release"])
 def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
     summary = run([f"+experiment={experiment}", "budget=smoke", *small_data], tmp_path)
     assert summary["status"] == "complete" and summary["budget"] == "smoke"
@@ -55,6 +55,16 @@ def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
     assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
     assert np.isfinite(summary["average"]["rmse"])
     assert json.loads((tmp_path / runs.SUMMARY).read_text())["config_hash"] == summary["config_hash"]
+
+
+def test_bf16_mixed_precision_trains_and_predicts(small_data, tmp_path):
+    """+trainer.precision=bf16-mixed on the CPU: the fused BatchNorm + max-pool keeps its running
+    statistics in float32, and the normals written are unit float32 vectors."""
+    summary = run(["+experiment=full", "budget=smoke", "+trainer.precision=bf16-mixed", *small_data], tmp_path)
+    assert summary["status"] == "complete" and summary["settings"]["trainer.precision"] == "bf16-mixed"
+    assert 0 < summary["average"]["rmse"] < 45
+    normals = np.loadtxt(next((tmp_path / runs.NORMALS_DIR).glob("*.normals")))
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
 
 
 def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_path, monkeypatch):
@@ -104,8 +114,8 @@ def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
         (["backbone.width=-1"], "backbone.width=-1: expected a number > 0"),
         (["seed=4294967296"], "seed=4294967296: expected an integer in [0, 2**32)"),
         (["checkpoint.every_n_train_steps=abc"], "checkpoint.every_n_train_steps='abc': expected an integer >= 1 or null"),
-        (["optimizer.lr=-1"], "optimizer/scheduler settings (optimizer.lr=-1; scheduler.milestones=[8, 11]; "
-                              "scheduler.gamma=0.1): Invalid learning rate: -1"),
+        (["optimizer.lr=-1"], "optimizer/scheduler settings (optimizer.lr=-1; optimizer.weight_decay=0.0; "
+                              "scheduler.milestones=[8, 11]; scheduler.gamma=0.1): Invalid learning rate: -1"),
         (["optimizer.lr=abc"], "optimizer/scheduler settings (optimizer.lr='abc';"),
     ],
 )

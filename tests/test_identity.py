@@ -52,6 +52,12 @@ def test_k_on_the_baseline_selects_nothing_and_keeps_the_identity():
     ["trainer.max_epochs=3"],
     ["datamodule.eval_points=8"],
     ["+trainer.precision=bf16-mixed"],
+    ["compile=true"],
+    ["loss=deepfit_release"],
+    ["fit.fallback_count=19"],
+    ["datamodule.draws=pooled"],
+    ["optimizer.weight_decay=1e-7"],
+    ["backbone.stn_init=default"],
 ])
 def test_settings_a_run_reads_change_the_identity_and_the_folder(other):
     assert identity([*LEARNED, *other]) != identity(LEARNED)
@@ -61,7 +67,7 @@ def test_settings_a_run_reads_change_the_identity_and_the_folder(other):
 def test_classic_runs_do_not_depend_on_training_settings():
     pca = ["+experiment=pca", "budget=smoke"]
     for same in (["seed=1"], ["optimizer.lr=0.5"], ["backbone.width=0.5"], ["datamodule.batch_size=8"],
-                 ["trainer.max_epochs=9"]):
+                 ["trainer.max_epochs=9"], ["datamodule.draws=pooled"], ["compile=true"]):
         assert identity([*pca, *same]) == identity(pca), same
     assert identity([*pca, "neighbors=30"]) != identity(pca)
     assert identity([*pca, "datamodule.eval_points=8"]) != identity(pca)

@@ -72,6 +72,11 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
         inputs["backbone"] = {"_target_": inputs["backbone"].get("_target_")}
     else:
         inputs["seed"] = cfg.seed
+        compiled = cfg.get("compile", False)
+        if not isinstance(compiled, bool):
+            raise ConfigError(f"compile={compiled!r}: expected true (torch.compile the backbone) or false")
+        if compiled:  # compiled kernels round differently; recorded only when on, so other identities stand
+            inputs["compile"] = True
     return inputs
 
 

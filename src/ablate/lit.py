@@ -14,6 +14,7 @@ from torchmetrics import MeanMetric
 
 from ablate.data.patches import to_world
 from ablate.model.estimator import build_estimator
+from ablate.model.precision import full_precision
 
 
 def unoriented_angle_deg(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -48,9 +49,14 @@ class NormalEstimationModule(L.LightningModule):
 
     @classmethod
     def from_config(cls, cfg) -> NormalEstimationModule:
-        """The module a composed config describes: its estimator groups, loss, optimizer, scheduler."""
+        """The module a composed config describes: its estimator groups, loss, optimizer, scheduler;
+        with ``compile: true`` the backbone compiled in place by torch.compile (its parameter
+        names, and so its checkpoints, unchanged)."""
+        estimator = build_estimator(cfg)
+        if cfg.get("compile") and estimator.backbone is not None:
+            estimator.backbone.compile()
         return cls(
-            build_estimator(cfg),
+            estimator,
             loss=hydra.utils.instantiate(cfg.loss),
             optimizer=hydra.utils.instantiate(cfg.optimizer),
             scheduler=hydra.utils.instantiate(cfg.scheduler),
@@ -100,11 +106,9 @@ class NormalEstimationModule(L.LightningModule):
 
     def predict_step(self, batch, batch_idx, dataloader_idx=0):
         out = self.estimator(batch["points"])
-        return {
-            "shape": batch["shape"].cpu(),
-            "index": batch["index"].cpu(),
-            "normal": to_world(out.normal.float(), batch["rotation"]).cpu(),
-        }
+        with full_precision(out.normal):  # a float32 rotation under mixed precision
+            normal = to_world(out.normal.float(), batch["rotation"])
+        return {"shape": batch["shape"].cpu(), "index": batch["index"].cpu(), "normal": normal.cpu()}
 
     def configure_optimizers(self):
         optimizer = self.optimizer_factory(self.parameters())

@@ -41,6 +41,25 @@ def test_learned_configs_build_and_run(overrides, quadric_patches):
     assert torch.isfinite(loss(out, torch.tensor([0.0, 0.0, 1.0]).expand(4, 3))["total"])
 
 
+def test_deepfit_release_experiment_states_every_release_setting():
+    """+experiment=deepfit_release: the released loss, fallback, STN init, weight decay and draws;
+    everything else as ablate's baseline."""
+    release, present = composed(["+experiment=deepfit_release"]), composed(["+experiment=baseline"])
+    loss = instantiate(release.loss)
+    assert (loss.center, loss.consistency, loss.log_weight) == (0.5, 0.25, 0.05)
+    assert (loss.neighbor_target, loss.transform_form) == ("own", "elementwise")
+    assert loss.transform_weight == {"point": 0.1, "feature": 0.01}
+    est = build_estimator(release)
+    assert (est.fit.fallback_count, est.fit.fallback_weight) == (19, 1e-3)
+    assert est.backbone.qstn.net.out.weight.abs().sum() > 0  # PyTorch's init, not zero
+    optimizer = instantiate(release.optimizer)(est.parameters())
+    assert optimizer.defaults["weight_decay"] == 1e-7
+    assert release.datamodule.draws == "pooled"
+    differ = {k for k in ("loss", "fit", "backbone", "optimizer", "datamodule", "weighting", "selection", "update")
+              if release[k] != present[k]}
+    assert differ == {"loss", "fit", "backbone", "optimizer", "datamodule"}
+
+
 def test_one_override_narrows_backbone_and_head():
     est = build_estimator(composed(["budget=paper", "backbone.width=0.25"]))
     assert est.backbone.global_dim == 256
@@ -54,3 +73,13 @@ def test_classic_experiments_have_no_backbone(experiment, quadric_patches):
     assert est.backbone is None and not est.trainable
     assert isinstance(est.fit, PCAFitter) == (experiment == "pca")
     assert est(quadric_patches(2, int(cfg.points_per_patch))).normal.shape == (2, 3)
+
+
+def test_compile_compiles_the_backbone_in_place_and_keeps_checkpoint_names():
+    from ablate.lit import NormalEstimationModule
+
+    plain = NormalEstimationModule.from_config(composed(["budget=smoke"]))
+    compiled = NormalEstimationModule.from_config(composed(["budget=smoke", "compile=true"]))
+    assert compiled.estimator.backbone._compiled_call_impl is not None
+    assert plain.estimator.backbone._compiled_call_impl is None
+    assert list(compiled.state_dict()) == list(plain.state_dict())

@@ -147,3 +147,22 @@ def test_classic_rejects_learned_parts():
 
 def test_learned_estimator_is_trainable():
     assert learned().trainable
+
+
+def test_under_bf16_autocast_the_geometry_stays_float32_and_the_jet_float64(quadric_patches):
+    """Mixed precision runs the networks' layers in bfloat16; the QSTN rotation, the weights, the
+    point update, the fit and the rotation back stay float32, and the jet solve is float64: the
+    fit of the estimator's own fitted points and weights is the same with autocast on and off."""
+    est = perturb(learned(k=20)).eval()
+    patch = quadric_patches(4, 32)
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        out = est(patch)
+        jet_on = est.fit(out.fitted_points, out.selected_weights)
+    for tensor in (out.normal, out.point_normals, out.weights, out.fitted_points, out.transforms["point"]):
+        assert tensor.dtype == torch.float32
+    rotation = out.transforms["point"]
+    torch.testing.assert_close(rotation @ rotation.transpose(1, 2), torch.eye(3).expand(4, 3, 3), atol=1e-6, rtol=0)
+    with torch.no_grad():
+        jet_off = est.fit(out.fitted_points, out.selected_weights)
+    for on, off in zip(jet_on, jet_off):
+        assert torch.equal(on, off)

@@ -20,6 +20,8 @@ from typing import Sequence
 import torch
 from torch import nn
 
+from ablate.model.precision import full_precision
+
 
 def scaled(channels: int, width: float) -> int:
     """A hidden width scaled by ``width`` (never below 1)."""
@@ -71,11 +73,13 @@ class PooledLayer(nn.Module):
         x = x.reshape(b * n, -1)
         weight, norm = self.linear.weight, self.norm
         if self.training:
-            mean_x = x.mean(dim=0)
-            centred = x - mean_x
-            cov_x = centred.T @ centred / (b * n)
-            mean = weight @ mean_x
-            var = ((weight @ cov_x) * weight).sum(dim=1)
+            with full_precision(x):  # batch statistics in float32 under mixed precision
+                xf, wf = x.float(), weight.float()
+                mean_x = xf.mean(dim=0)
+                centred = xf - mean_x
+                cov_x = centred.T @ centred / (b * n)
+                mean = wf @ mean_x
+                var = ((wf @ cov_x) * wf).sum(dim=1)
             with torch.no_grad():  # the running statistics nn.BatchNorm1d keeps (unbiased variance)
                 norm.running_mean.lerp_(mean, norm.momentum)
                 norm.running_var.lerp_(var * (b * n / max(b * n - 1, 1)), norm.momentum)
@@ -142,7 +146,7 @@ class QuaternionSTN(nn.Module):
         self.register_buffer("identity", torch.tensor([1.0, 0.0, 0.0, 0.0]), persistent=False)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
-        return quaternion_to_rotation(self.net(points) + self.identity)
+        return quaternion_to_rotation((self.net(points) + self.identity).float())
 
 
 class FeatureSTN(nn.Module):
@@ -205,7 +209,8 @@ class PointNetBackbone(nn.Module):
         transforms: dict[str, torch.Tensor] = {}
         if self.qstn is not None:
             rotation = transforms["point"] = self.qstn(points)
-            points = points @ rotation
+            with full_precision(points):
+                points = points.float() @ rotation
         else:
             rotation = torch.eye(3, dtype=points.dtype, device=points.device).expand(points.shape[0], 3, 3)
         features = self.local(points)

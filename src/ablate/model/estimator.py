@@ -9,6 +9,7 @@ import torch
 from hydra.utils import instantiate
 from torch import nn
 
+from ablate.model.precision import full_precision
 from ablate.model.update import NoUpdate
 from ablate.model.weighting import UniformWeighting
 
@@ -94,12 +95,13 @@ class NormalEstimator(nn.Module):
         else:
             selected_points = points.gather(1, index.unsqueeze(-1).expand(-1, -1, 3))
             selected_weights = weights.gather(1, index)
-        normal, point_normals = self.fit(selected_points, selected_weights)
-        if rotation is not None:
-            # Points were rotated as p @ R, so a normal n in that frame is n @ Rᵀ in the input frame.
-            back = rotation.transpose(1, 2)
-            normal = (normal.unsqueeze(1) @ back).squeeze(1)
-            point_normals = point_normals @ back
+        with full_precision(points):  # geometry stays float32 under mixed precision (model/precision.py)
+            normal, point_normals = self.fit(selected_points, selected_weights)
+            if rotation is not None:
+                # Points were rotated as p @ R, so a normal n in that frame is n @ Rᵀ in the input frame.
+                back = rotation.transpose(1, 2)
+                normal = (normal.unsqueeze(1) @ back).squeeze(1)
+                point_normals = point_normals @ back
         return EstimatorOutput(
             normal=normal,
             point_normals=point_normals,

@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from ablate.model.estimator import EstimatorOutput
+from ablate.model.precision import full_precision
 
 NEIGHBOR_TARGETS = ("center", "own")
 TRANSFORM_FORMS = ("product", "elementwise")
@@ -78,17 +79,17 @@ class DeepFitLoss(nn.Module):
 
     def forward(self, output: EstimatorOutput, normal_gt: torch.Tensor,
                 point_normals_gt: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        dtype = output.normal.dtype
-        gt = normal_gt.to(dtype)
-        center = sin_angle(gt, output.normal).mean()
-        w = output.selected_weights
-        neighbour_sin = sin_angle(self._neighbor_targets(output, gt, point_normals_gt), output.point_normals)
-        neighbors = self.consistency * (w * neighbour_sin).mean() - self.log_weight * w.log().mean()
-        reg = center.new_zeros(())
-        for name, matrix in output.transforms.items():
-            if self.transform_weight[name]:
-                reg = reg + self.transform_weight[name] * orthogonality_error(matrix, self.transform_form)
-        total = self.center * center + self.alpha1 * neighbors + self.alpha2 * reg
+        with full_precision(output.normal):  # the loss in the outputs' float32 under mixed precision
+            gt = normal_gt.to(output.normal.dtype)
+            center = sin_angle(gt, output.normal).mean()
+            w = output.selected_weights
+            neighbour_sin = sin_angle(self._neighbor_targets(output, gt, point_normals_gt), output.point_normals)
+            neighbors = self.consistency * (w * neighbour_sin).mean() - self.log_weight * w.log().mean()
+            reg = center.new_zeros(())
+            for name, matrix in output.transforms.items():
+                if self.transform_weight[name]:
+                    reg = reg + self.transform_weight[name] * orthogonality_error(matrix.float(), self.transform_form)
+            total = self.center * center + self.alpha1 * neighbors + self.alpha2 * reg
         return {"total": total, "center": center, "neighbors": neighbors, "reg": reg}
 
     def _neighbor_targets(self, output: EstimatorOutput, gt: torch.Tensor,

@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ablate.model.precision import full_precision
+
 
 class NoUpdate(nn.Module):
     """Leave the points where they are. Accepts and ignores ``feature_dim``."""
@@ -21,7 +23,7 @@ def neighbour_indices(points: torch.Tensor, m: int) -> torch.Tensor:
 
     points: (B, N, 3); m is clamped to N - 1.
     """
-    with torch.no_grad():
+    with torch.no_grad(), full_precision(points):
         distance = torch.cdist(points, points)
         distance.diagonal(dim1=1, dim2=2).fill_(float("inf"))  # exclude the point itself
         return distance.topk(min(m, points.shape[1] - 1), dim=-1, largest=False).indices
@@ -49,7 +51,8 @@ class PointwiseUpdate(nn.Module):
     def forward(self, points: torch.Tensor, point_features: torch.Tensor) -> torch.Tensor:
         index = neighbour_indices(points, self.m)  # (B, N, m)
         batch = torch.arange(points.shape[0], device=points.device).view(-1, 1, 1)
-        r = point_features @ self.relation.weight.squeeze(0)  # (B, N)
-        edge_weight = r[batch, index] - r.unsqueeze(-1) + self.relation.bias  # R(f_s − f_j): (B, N, m)
-        edges = points[batch, index] - points.unsqueeze(2)  # p_s − p_j: (B, N, m, 3)
-        return points + (edge_weight.unsqueeze(-1) * edges).mean(dim=2)
+        r = (point_features @ self.relation.weight.squeeze(0)).float()  # (B, N)
+        with full_precision(points):  # the offsets in float32 under mixed precision
+            edge_weight = r[batch, index] - r.unsqueeze(-1) + self.relation.bias  # R(f_s − f_j): (B, N, m)
+            edges = points[batch, index] - points.unsqueeze(2)  # p_s − p_j: (B, N, m, 3)
+            return points + (edge_weight.unsqueeze(-1) * edges).mean(dim=2)

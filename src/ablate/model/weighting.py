@@ -34,7 +34,7 @@ class DeepFitWeighting(nn.Module):
         x = self.point_in(point_features) + self.global_in(global_feature).unsqueeze(1)
         x = torch.relu_(self.norm_in(x.reshape(b * n, -1)))
         x = self.out(self.hidden(x)).reshape(b, n)
-        return self.offset + torch.sigmoid(x)
+        return self.offset + torch.sigmoid(x.float())  # float32 weights under mixed precision
 
 
 class UniformWeighting(nn.Module):
