@@ -1,6 +1,10 @@
 """Training and inference throughput (patches/s) of the learned estimator on this CPU.
 
-    python bench/bench_model.py [--threads 2] [--steps 5]
+    python bench/bench_model.py [--threads 2] [--steps 5] [--variants-width 0.25]
+
+A second table times DeepFit at one width four ways: float32, bf16-mixed (the autocast
+``+trainer.precision=bf16-mixed`` uses), ``compile=true`` (the backbone under torch.compile)
+and both; compilation happens in the untimed warm-up steps.
 
 Training step: forward + DeepFitLoss + backward + Adam step (train mode).
 Inference: eval-mode forward under no_grad. Reference (DeepFit's release on this
@@ -15,6 +19,7 @@ keeps each one's fastest step: the ratio is the figure to trust.
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
 import torch
@@ -128,19 +133,21 @@ def timed(step, steps: int, warmup: int) -> float:
     return min(times)
 
 
-def bench(est: NormalEstimator, args) -> tuple[float, float]:
-    """(training, inference) patches per second."""
+def bench(est: NormalEstimator, args, bf16: bool = False) -> tuple[float, float]:
+    """(training, inference) patches per second, under bfloat16 autocast if ``bf16``."""
     loss_fn = DeepFitLoss()
     optimizer = torch.optim.Adam(est.parameters(), lr=1e-3)
     points, normal = patches(args.batch, args.r)
 
     def train_step():
         optimizer.zero_grad(set_to_none=True)
-        loss_fn(est(points), normal)["total"].backward()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = loss_fn(est(points), normal)["total"]
+        loss.backward()
         optimizer.step()
 
     def infer_step():
-        with torch.no_grad():
+        with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             est(points)
 
     est.train()
@@ -161,6 +168,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--widths", type=float, nargs="+", default=[1.0, 0.25])
+    parser.add_argument("--variants-width", type=float, default=0.25,
+                        help="width of the float32 / bf16 / compile table (0: skip it)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -178,9 +187,30 @@ def main() -> None:
     print(f"{'model':<22}{'width':>6}{'train':>10}{'infer':>10}")
     for (name, width), (train, infer) in best.items():
         print(f"{name:<22}{width:>6}{train:>10.1f}{infer:>10.1f}")
-    ref_train, ref_infer = best[("DeepFit reference", 1.0)]
-    train, infer = best[("DeepFit", 1.0)]
-    print(f"speed-up at width 1 over the reference: train {train / ref_train:.2f}x, infer {infer / ref_infer:.2f}x")
+    if ("DeepFit", 1.0) in best:
+        ref_train, ref_infer = best[("DeepFit reference", 1.0)]
+        train, infer = best[("DeepFit", 1.0)]
+        print(f"speed-up at width 1 over the reference: train {train / ref_train:.2f}x, infer {infer / ref_infer:.2f}x")
+    if args.variants_width:
+        variants(args)
+
+
+def variants(args) -> None:
+    """DeepFit at one width: float32, bf16-mixed, compiled, compiled + bf16-mixed."""
+    plain = estimator(args.variants_width, False, args.order, args.k)
+    compiled = copy.deepcopy(plain)
+    compiled.backbone.compile()
+    runs = {"float32": (plain, False), "bf16-mixed": (plain, True),
+            "compile": (compiled, False), "compile + bf16-mixed": (compiled, True)}
+    best: dict[str, tuple[float, float]] = {}
+    for _ in range(args.rounds):
+        for name, (est, bf16) in runs.items():
+            train, infer = bench(est, args, bf16)
+            old = best.get(name, (0.0, 0.0))
+            best[name] = (max(old[0], train), max(old[1], infer))
+    print(f"\nDeepFit, width {args.variants_width}: {'train':>10}{'infer':>10}")
+    for name, (train, infer) in best.items():
+        print(f"{name:<28}{train:>10.1f}{infer:>10.1f}")
 
 
 if __name__ == "__main__":

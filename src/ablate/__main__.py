@@ -4,6 +4,7 @@ run folder; `python -m ablate -m +table=NAME` sweeps a table's runs (see README)
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -23,6 +24,8 @@ log = logging.getLogger("ablate")
 def main(cfg: DictConfig) -> float:
     """Runs one experiment; returns its Average RMSE (degrees), what a Hydra sweeper such as
     Optuna minimises (NaN for a failed job of a multirun)."""
+    from lightning.pytorch.utilities import rank_zero_only
+
     from ablate import runs
     from ablate.experiment import run_experiment  # heavy imports after Hydra parsed the command line
 
@@ -34,6 +37,14 @@ def main(cfg: DictConfig) -> float:
         # quietly run the default experiment once.
         print(f"error: +table={table} is a sweep of the table's columns: run it with -m, from a table file with "
               "`defaults: [override /hydra/sweeper: table]` and `# @package _global_` first", file=sys.stderr)
+        sys.exit(2)
+    devices = OmegaConf.select(cfg, "trainer.devices")
+    if hydra_cfg.mode == RunMode.MULTIRUN and isinstance(devices, int) and devices > 1 and "SLURM_NTASKS" not in os.environ:
+        # Lightning starts the other processes of a multi-device run by running this command line
+        # again, which under -m would start the whole sweep again in each of them.
+        print(f"error: trainer.devices={devices} in a sweep (-m): run a multi-device run on its own (without -m), "
+              "or sweep through the SLURM launcher (hydra/launcher=slurm), where SLURM starts one task per device",
+              file=sys.stderr)
         sys.exit(2)
     run_dir = Path(hydra_cfg.runtime.output_dir)
     # What Hydra writes to .hydra/ itself (hydra.output_subdir is null): written by the runner
@@ -52,6 +63,8 @@ def main(cfg: DictConfig) -> float:
             return float("nan")
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
+    if rank_zero_only.rank != 0:
+        return float("nan")  # another process of a multi-device run: rank 0 reports its result
     summary = summary or runs.read_summary(run_dir)  # None: it was complete already
     return float(summary["average"]["rmse"])
 

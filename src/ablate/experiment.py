@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 import sys
@@ -14,6 +15,7 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback, LearningRateMonitor
 from lightning.pytorch.loggers import TensorBoardLogger
+from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
@@ -43,6 +45,16 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
     inputs = identity_inputs(cfg)
     identity = identity_hash(inputs)
     pin_threads(cfg)
+    if rank_zero_only.rank != 0:
+        # A process of a multi-device run other than the first (started by Lightning, or by the
+        # cluster): it trains and predicts its share beside rank 0, which holds the run folder
+        # and writes everything in it.
+        resume = resume_point(run_dir, identity) if inputs["learned"] else None
+        module, datamodule, trainer, _ = _build(cfg, run_dir, identity)
+        if module.trainable:
+            train(trainer, module, datamodule, run_dir, resume)
+        predict_all(trainer, module, datamodule)
+        return None
     with runs.RunFolder(run_dir) as folder:
         state = folder.claim(identity, force=bool(cfg.get("force")))
         if state == "complete":
@@ -89,6 +101,9 @@ def pin_threads(cfg: DictConfig) -> int:
     """
     if cfg.get("threads") is None:
         threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        devices = OmegaConf.select(cfg, "trainer.devices")
+        if isinstance(devices, int) and devices > 1:  # the processes of one multi-device run share the CPUs
+            threads = max(1, threads // devices)
     else:
         threads = integer(cfg, "threads", 1, hint=", or null (every CPU this process may use)")
     torch.set_num_threads(threads)
@@ -98,53 +113,14 @@ def pin_threads(cfg: DictConfig) -> int:
 def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, resume) -> dict:
     run_dir, identity = folder.path, summary["config_hash"]
     runs.atomic_write_text(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    # Seed before the network is built, so its initial weights depend on the seed alone and not
-    # on what ran earlier in the process (a multirun runs its jobs one after another in one process).
-    L.seed_everything(int(cfg.seed), workers=True, verbose=False)
-    module = NormalEstimationModule.from_config(cfg)
-    if module.trainable:
-        try:  # built once here, so that a bad value is named before any data is read
-            module.configure_optimizers()
-        except Exception as err:  # noqa: BLE001 - torch raises many kinds for bad settings
-            given = "; ".join(f"{group}.{key}={value!r}" for group in ("optimizer", "scheduler")
-                              for key, value in (cfg.get(group) or {}).items() if not key.startswith("_"))
-            raise ConfigError(f"optimizer/scheduler settings ({given}): {err}") from None
-    if module.trainable != cfg.learned:
-        raise ConfigError(
-            f"learned={cfg.learned} but the estimator has {'' if module.trainable else 'no '}parameters to train: "
-            f"set learned={str(module.trainable).lower()}"
-        )
-
-    root = ensure_benchmark(cfg.data)
+    module, datamodule, trainer, root = _build(cfg, run_dir, identity)
     summary["data"] = benchmark_identity(cfg, root)
-    datamodule = hydra.utils.instantiate(cfg.datamodule, root=str(root))
-    datamodule.setup("fit")
-    datamodule.check_sizes("points_per_patch (neighbors + 1 for classic runs)", "datamodule.eval_points")
     figure_shapes = _figure_shapes(cfg, datamodule)  # checked before any training
-
-    loggers = _group(cfg, "logger", save_dir=str(run_dir))
-    callbacks = _group(cfg, "callbacks")
-    strays = [type(c).__name__ for c in callbacks if not isinstance(c, Callback)]
-    if strays:
-        raise ConfigError(f"callbacks: {', '.join(strays)} is not a Lightning Callback; give callbacks.NAME._target_ "
-                          "a lightning.pytorch.callbacks.Callback subclass")
-    if not loggers:  # a learning-rate monitor has nowhere to log to: Lightning would refuse the run
-        callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]
-    trainer = hydra.utils.instantiate(
-        cfg.trainer,
-        default_root_dir=str(run_dir),
-        logger=loggers or False,
-        callbacks=[*checkpoint_callbacks(run_dir, identity, OmegaConf.select(cfg, "checkpoint.every_n_train_steps")),
-                   *callbacks],
-        enable_checkpointing=True,
-        enable_progress_bar=OmegaConf.select(cfg, "trainer.enable_progress_bar", default=sys.stderr.isatty()),
-    )
     log_settings(trainer, summary)
     if module.trainable:
         train(trainer, module, datamodule, run_dir, resume)
 
-    batches = trainer.predict(module, dataloaders=datamodule.test_dataloader())
-    predicted = gather_predictions(batches, datamodule)
+    predicted = gather_predictions(predict_all(trainer, module, datamodule), datamodule)
     broken = {name: int((~np.isfinite(normals)).any(axis=1).sum()) for name, normals in predicted.items()}
     if any(broken.values()):
         first = next(name for name, count in broken.items() if count)
@@ -171,6 +147,66 @@ def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, 
     folder.write_summary(summary)
     log.info("Average RMSE %.2f deg -> %s", values["Average"]["rmse"], run_dir)
     return summary
+
+
+def _build(cfg: DictConfig, run_dir: Path, identity: str):
+    """(module, datamodule, trainer, benchmark root) of a run, every setting checked; the same in
+    every process of a multi-device run."""
+    # Seed before the network is built, so its initial weights depend on the seed alone and not
+    # on what ran earlier in the process (a multirun runs its jobs one after another in one process).
+    L.seed_everything(int(cfg.seed), workers=True, verbose=False)
+    module = NormalEstimationModule.from_config(cfg)
+    if module.trainable:
+        try:  # built once here, so that a bad value is named before any data is read
+            module.configure_optimizers()
+        except Exception as err:  # noqa: BLE001 - torch raises many kinds for bad settings
+            given = "; ".join(f"{group}.{key}={value!r}" for group in ("optimizer", "scheduler")
+                              for key, value in (cfg.get(group) or {}).items() if not key.startswith("_"))
+            raise ConfigError(f"optimizer/scheduler settings ({given}): {err}") from None
+    if module.trainable != cfg.learned:
+        raise ConfigError(
+            f"learned={cfg.learned} but the estimator has {'' if module.trainable else 'no '}parameters to train: "
+            f"set learned={str(module.trainable).lower()}"
+        )
+
+    root = ensure_benchmark(cfg.data)
+    datamodule = hydra.utils.instantiate(cfg.datamodule, root=str(root))
+    datamodule.setup("fit")
+    datamodule.check_sizes("points_per_patch (neighbors + 1 for classic runs)", "datamodule.eval_points")
+
+    loggers = _group(cfg, "logger", save_dir=str(run_dir))
+    callbacks = _group(cfg, "callbacks")
+    strays = [type(c).__name__ for c in callbacks if not isinstance(c, Callback)]
+    if strays:
+        raise ConfigError(f"callbacks: {', '.join(strays)} is not a Lightning Callback; give callbacks.NAME._target_ "
+                          "a lightning.pytorch.callbacks.Callback subclass")
+    if not loggers:  # a learning-rate monitor has nowhere to log to: Lightning would refuse the run
+        callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]
+    trainer = hydra.utils.instantiate(
+        cfg.trainer,
+        default_root_dir=str(run_dir),
+        logger=loggers or False,
+        callbacks=[*checkpoint_callbacks(run_dir, identity, OmegaConf.select(cfg, "checkpoint.every_n_train_steps")),
+                   *callbacks],
+        enable_checkpointing=True,
+        enable_progress_bar=OmegaConf.select(cfg, "trainer.enable_progress_bar", default=sys.stderr.isatty()),
+        use_distributed_sampler=False,  # the datamodule's batch plans shard themselves (they own the epoch's draw)
+    )
+    return module, datamodule, trainer, root
+
+
+def predict_all(trainer: L.Trainer, module: NormalEstimationModule, datamodule) -> list[dict] | None:
+    """The predict batches of every test point, in the test loader's order: on rank 0, all
+    processes' shares interleaved back (batch i was predicted by rank i mod world size); on
+    the other ranks, None."""
+    batches = trainer.predict(module, dataloaders=datamodule.test_dataloader())
+    if trainer.world_size == 1:
+        return batches
+    shares: list = [None] * trainer.world_size
+    torch.distributed.all_gather_object(shares, batches)
+    if trainer.global_rank != 0:
+        return None
+    return [batch for round_ in itertools.zip_longest(*shares) for batch in round_ if batch is not None]
 
 
 def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_dir: Path,

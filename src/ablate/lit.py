@@ -98,9 +98,11 @@ class NormalEstimationModule(L.LightningModule):
         self.val_within_10.update((angle < 10).float())
 
     def on_validation_epoch_end(self):
-        # The RMSE of the whole validation set: the root of the mean over all its points.
-        self.log("val/rmse", self.val_squared_angle.compute().sqrt(), prog_bar=True)
-        self.log("val/pgp10", self.val_within_10.compute())
+        # The RMSE of the whole validation set: the root of the mean over all its points. The
+        # metrics' compute() already reduces over the processes of a multi-device run, so every
+        # rank logs the same value (sync_dist only says so to Lightning).
+        self.log("val/rmse", self.val_squared_angle.compute().sqrt(), prog_bar=True, sync_dist=True)
+        self.log("val/pgp10", self.val_within_10.compute(), sync_dist=True)
         self.val_squared_angle.reset()
         self.val_within_10.reset()
 

@@ -89,11 +89,15 @@ class BatchPlan(Sampler):
     Lightning calls ``loader.sampler.set_epoch(epoch)`` before every epoch (as for a
     DistributedSampler); a loop without a Trainer must do the same to get a fresh draw. (The
     epoch cannot advance on each ``iter()``: a multi-worker DataLoader calls it twice per pass.)
+    shard (rank, world): under several processes (DDP) this process takes batches rank,
+    rank + world, ...; with drop_last every rank gets the same number (a training step is
+    collective), and the last batches that do not fill a round are dropped.
     """
 
-    def __init__(self, draw, batch_size: int, per_shape_batches: bool, drop_last: bool = False):
+    def __init__(self, draw, batch_size: int, per_shape_batches: bool, drop_last: bool = False,
+                 shard: tuple[int, int] = (0, 1)):
         self.draw, self.batch_size, self.per_shape = draw, batch_size, per_shape_batches
-        self.drop_last = drop_last
+        self.drop_last, self.shard = drop_last, shard
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -103,7 +107,12 @@ class BatchPlan(Sampler):
         pairs = self.draw(epoch)
         groups = np.split(pairs, np.flatnonzero(np.diff(pairs[:, 0])) + 1) if self.per_shape else [pairs]
         batches = [g[i : i + self.batch_size] for g in groups for i in range(0, len(g), self.batch_size) if len(g)]
-        return [b for b in batches if len(b) == self.batch_size] if self.drop_last else batches
+        if self.drop_last:
+            batches = [b for b in batches if len(b) == self.batch_size]
+        rank, world = self.shard
+        if self.drop_last:
+            batches = batches[: len(batches) // world * world]
+        return batches[rank::world]
 
     def __iter__(self) -> Iterator[np.ndarray]:
         return iter(self.batches(self.epoch))
@@ -241,6 +250,13 @@ class PatchDataModule(lightning.LightningDataModule):
             pairs.append(np.column_stack([np.full(len(idx), index[name]), idx]))
         return np.concatenate(pairs).astype(np.int64)
 
+    def _shard(self) -> tuple[int, int]:
+        """(rank, world size) of this process under the attached Trainer; (0, 1) without one.
+        The Trainer runs with use_distributed_sampler=False: the plans shard themselves."""
+        if self.trainer is None:
+            return 0, 1
+        return self.trainer.global_rank, self.trainer.world_size
+
     def _loader(self, names: list[str], plan: BatchPlan) -> DataLoader:
         return DataLoader(
             PatchBatches(self.store, names, self.r),
@@ -257,7 +273,7 @@ class PatchDataModule(lightning.LightningDataModule):
         (``loader.sampler.set_epoch(epoch)``, which Lightning calls). An incomplete last batch
         is dropped: the transformers' BatchNorm cannot train on a batch of one patch."""
         self.setup()
-        plan = BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False, drop_last=True)
+        plan = BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False, drop_last=True, shard=self._shard())
         if self.trainer is not None:
             # Lightning iterates (and prefetches) a new loader before its first set_epoch, so a run
             # resumed at epoch e would start with epoch 0's draw: start the plan where Lightning's
@@ -268,13 +284,16 @@ class PatchDataModule(lightning.LightningDataModule):
     def val_dataloader(self) -> DataLoader:
         """The same seeded draw of val_patches_per_shape points per validation cloud each time."""
         self.setup()
-        return self._loader(self.val_names, BatchPlan(self._val_pairs, self.batch_size, per_shape_batches=False))
+        plan = BatchPlan(self._val_pairs, self.batch_size, per_shape_batches=False, shard=self._shard())
+        return self._loader(self.val_names, plan)
 
     def test_dataloader(self) -> DataLoader:
-        """Every test shape's evaluation points in order, shape by shape; a batch holds one shape."""
+        """Every test shape's evaluation points in order, shape by shape; a batch holds one shape.
+        Under several processes each takes its share of the batches (ablate.experiment gathers them)."""
         self.setup()
         pairs = self._test_pairs(self.test_names)
-        return self._loader(self.test_names, BatchPlan(lambda _: pairs, self.batch_size, per_shape_batches=True))
+        plan = BatchPlan(lambda _: pairs, self.batch_size, per_shape_batches=True, shard=self._shard())
+        return self._loader(self.test_names, plan)
 
     def iter_test_patches(self, names: list[str] | None = None, batch_size: int | None = None) -> Iterator[dict]:
         """Test batches without a DataLoader or Trainer: like test_dataloader, for ``names``

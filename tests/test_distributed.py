@@ -1,0 +1,86 @@
+"""One run on several devices: trainer.strategy=ddp on two CPU processes (gloo), as Lightning
+starts them (it runs the command line again for rank 1)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from ablate import runs
+from ablate.checkpoints import LAST
+from support import REPO, command, run
+from test_faults import checkpoint_epoch, driven, _env
+
+pytestmark = pytest.mark.slow
+
+DDP = ["+trainer.strategy=ddp", "trainer.devices=2", "trainer.accelerator=cpu"]
+
+
+def config(data: list[str]) -> list[str]:
+    # 40 evaluation points in batches of 16: three batches per shape, the last one short.
+    return ["budget=smoke", "trainer.max_epochs=4", "datamodule.patches_per_shape=32", "datamodule.eval_points=40", *data]
+
+
+@pytest.fixture(scope="module")
+def ddp_run(small_data, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ddp") / "run"
+    result = command("ablate", *config(small_data), *DDP, f"hydra.run.dir={folder}")
+    assert result.returncode == 0, result.stderr[-3000:]
+    return folder
+
+
+def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run, small_data, tmp_path):
+    summary = runs.read_summary(ddp_run)
+    assert summary["status"] == "complete" and summary["settings"]["trainer.devices"] == 2
+    assert summary["machine"]["torch_threads"] >= 1
+    metrics = runs.read_metrics(ddp_run, summary)
+    single = run(config(small_data), tmp_path / "single")
+    reference = runs.read_metrics(tmp_path / "single", single)
+    assert metrics[["split", "shape", "n_points"]].equals(reference[["split", "shape", "n_points"]])
+    for name in reference["shape"]:
+        normals = np.loadtxt(ddp_run / runs.NORMALS_DIR / f"{name}.normals")
+        pidx = np.loadtxt(ddp_run / runs.NORMALS_DIR / f"{name}.pidx", dtype=int)
+        assert len(normals) == len(pidx) == 40 and len(set(pidx.tolist())) == 40
+    # Rank 1 leaves its Hydra log only; results, checkpoints and TensorBoard are rank 0's.
+    # (the in-process single run has no command line: no Hydra log and no .hydra/)
+    one_process = {p.name for p in (tmp_path / "single").iterdir()} | {"__main__.log", ".hydra"}
+    assert {p.name for p in ddp_run.iterdir()} == one_process | {"train_ddp_process_1.log"}
+    assert "Average RMSE" not in (ddp_run / "train_ddp_process_1.log").read_text()
+    writers = {p.name.split(".")[-2] for p in (ddp_run / "tensorboard").rglob("events.out.tfevents.*")}
+    assert len(writers) == 1  # one process (pid) wrote TensorBoard's event files
+
+
+def test_its_metrics_lie_within_the_seed_spread_of_one_process(ddp_run, small_data, tmp_path):
+    """Two processes train on halves of each epoch's batches (twice the batch, half the steps)."""
+    ddp = runs.read_summary(ddp_run)["average"]["rmse"]
+    seeds = [run([*config(small_data), f"seed={s}"], tmp_path / str(s))["average"]["rmse"] for s in range(3)]
+    spread = max(seeds) - min(seeds)
+    assert min(seeds) - spread <= ddp <= max(seeds) + spread, (ddp, seeds)
+
+
+def test_killed_rank_0_resumes_to_the_uninterrupted_result(ddp_run, small_data, tmp_path):
+    """Rank 0 SIGKILLed right after its third checkpoint (epoch 2); the same command resumes both
+    processes from it and ends with the uninterrupted run's metrics."""
+    folder = tmp_path / "killed"
+    args = [*config(small_data), *DDP, f"hydra.run.dir={folder}"]
+    killed = subprocess.run(driven("fsspec.implementations.local:LocalFileOpener.commit", 3, "after", "ablate", *args),
+                            cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
+    assert killed.returncode == -9, killed.stderr[-3000:]
+    assert checkpoint_epoch(folder / LAST) == 2 and runs.read_summary(folder)["status"] == "running"
+    again = command("ablate", *args)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "resuming" in (folder / "__main__.log").read_text()
+    assert (folder / runs.METRICS).read_bytes() == (ddp_run / runs.METRICS).read_bytes()
+    assert json.loads((folder / runs.SUMMARY).read_text())["config_hash"] == runs.read_summary(ddp_run)["config_hash"]
+
+
+def test_a_multi_device_run_in_a_local_sweep_is_refused(tmp_path):
+    result = command("ablate", "-m", "budget=smoke", *DDP, "seed=0,1", f"hydra.sweep.dir={tmp_path}")
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1] == (
+        "error: trainer.devices=2 in a sweep (-m): run a multi-device run on its own (without -m), or sweep "
+        "through the SLURM launcher (hydra/launcher=slurm), where SLURM starts one task per device")
+    assert not list(tmp_path.rglob("summary.json"))
