@@ -1,9 +1,11 @@
-"""Time patch extraction: 5,000 queries, r = 256, on a 100k-point cloud.
+"""Time patch extraction: 5,000 queries, r = 256, on a 100k-point cloud, both data paths.
 
-    python bench/bench_patches.py [--queries 5000] [--r 256] [--repeats 5]
+    python bench/bench_patches.py [--queries 5000] [--r 256] [--repeats 5] [--device cpu]
 
+The loaders' path (datamodule.device=null): KD-trees on the CPU. The device path
+(datamodule.device=auto): exact distances + top-k on ``--device`` (here the CPU unless told).
 Uses the official armadillo (../shared/data/pcpnet/armadillo100k.xyz) if present, else a
-synthetic cloud of 100,000 points on a sphere. Prints the best of the repeats.
+synthetic cloud of 100,000 points on a sphere. Prints the best of the repeats, as patches/s.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ablate.data.patches import PatchExtractor
+from ablate.data.patches import PatchExtractor, make_patches, nearest_neighbors
 from ablate.data.pcpnet import read_shape
 
 ARMADILLO = Path(__file__).resolve().parents[2] / "shared" / "data" / "pcpnet"
@@ -27,6 +29,7 @@ def main() -> None:
     parser.add_argument("--queries", type=int, default=5000)
     parser.add_argument("--r", type=int, default=256)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--device", default="cpu", help="device of the device path (cpu, cuda)")
     args = parser.parse_args()
 
     if (ARMADILLO / "armadillo100k.xyz").is_file():
@@ -41,16 +44,31 @@ def main() -> None:
     extractor = PatchExtractor(points)
     extractor.neighbors(query[:1], args.r)  # builds the KD-tree for this r
     build = time.perf_counter() - t0
+    kd = best_of(args.repeats, lambda: extractor.extract(query, args.r))
+    cloud = torch.as_tensor(points, dtype=torch.float64, device=args.device)
+    queries = torch.as_tensor(query, device=args.device)
+
+    def on_device():
+        make_patches(cloud, *nearest_neighbors(cloud, queries, args.r))
+        if cloud.is_cuda:
+            torch.cuda.synchronize()
+
+    device = best_of(args.repeats, on_device)
+    print(f"{source}: {len(points)} points, {args.queries} patches of r={args.r} "
+          f"({os.cpu_count()} CPUs, torch threads {torch.get_num_threads()}), best of {args.repeats}:")
+    print(f"  loaders, KD-trees (datamodule.device=null): {args.queries / kd:9.0f} patches/s "
+          f"(spatial sort and KD-tree {build:.3f} s once per cloud)")
+    print(f"  device path on {args.device} (datamodule.device=auto): {args.queries / device:9.0f} patches/s")
+
+
+def best_of(repeats: int, step) -> float:
+    """Seconds of the fastest of ``repeats`` calls."""
     times = []
-    for _ in range(args.repeats):
+    for _ in range(repeats):
         t0 = time.perf_counter()
-        extractor.extract(query, args.r)
+        step()
         times.append(time.perf_counter() - t0)
-    print(
-        f"{source}: {len(points)} points, spatial sort and KD-tree {build:.3f} s; {args.queries} patches of r={args.r}: "
-        f"best {min(times):.3f} s, median {np.median(times):.3f} s over {args.repeats} "
-        f"({os.cpu_count()} CPUs, torch threads {torch.get_num_threads()})"
-    )
+    return min(times)
 
 
 if __name__ == "__main__":

@@ -47,6 +47,8 @@ datamodule:
   draws: per_shape        # training centres: patches_per_shape from every cloud, or pooled: as many
                           # drawn at random from all clouds' points together (DeepFit's release)
   num_workers: 0
+  device: null            # where patches are made: null (the loaders, KD-trees on the CPU), auto (the
+                          # training device: k-NN by distances there), or a device name (cpu, cuda:0)
 
 optimizer:
   _target_: torch.optim.Adam

@@ -199,7 +199,7 @@ def predict_all(trainer: L.Trainer, module: NormalEstimationModule, datamodule) 
     """The predict batches of every test point, in the test loader's order: on rank 0, all
     processes' shares interleaved back (batch i was predicted by rank i mod world size); on
     the other ranks, None."""
-    batches = trainer.predict(module, dataloaders=datamodule.test_dataloader())
+    batches = trainer.predict(module, datamodule=datamodule)
     if trainer.world_size == 1:
         return batches
     shares: list = [None] * trainer.world_size

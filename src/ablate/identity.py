@@ -34,7 +34,7 @@ TRAINING = ("loss", "optimizer", "scheduler", "trainer")
 # Keys inside the sections above that change how a run is shown or driven, not its result.
 NOT_READ = {
     "data": ("progress",),
-    "datamodule": ("num_workers",),
+    "datamodule": ("num_workers", "device"),
     "trainer": ("log_every_n_steps", "enable_progress_bar", "enable_model_summary", "check_val_every_n_epoch"),
 }
 # datamodule keys that only the training reads.

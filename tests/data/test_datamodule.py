@@ -54,6 +54,34 @@ def test_point_normals_are_each_patch_points_own_ground_truth(dm):
         torch.testing.assert_close(world, torch.from_numpy(cloud.normals[neighbours.numpy()]), atol=1e-5, rtol=0)
 
 
+def test_patches_made_on_the_device_are_the_loaders_patches(tiny_benchmark, tmp_path):
+    """datamodule.device (here the CPU as the device): the loaders send the pairs only and
+    on_after_batch_transfer makes the batch from them, equal to the KD-tree loader's batch."""
+    kd = PatchDataModule(tiny_benchmark, 32, 20, 16, seed=3, cache_dir=tmp_path)
+    on_device = PatchDataModule(tiny_benchmark, 32, 20, 16, seed=3, cache_dir=tmp_path, device="cpu")
+    for module in (kd, on_device):
+        module.setup()
+    for make in ("train_dataloader", "val_dataloader", "test_dataloader"):
+        for expected, sent in zip(getattr(kd, make)(), getattr(on_device, make)()):
+            assert set(sent) == {"pairs", "loader"}
+            batch = on_device.on_after_batch_transfer(sent, 0)
+            assert set(batch) == set(expected)
+            for key, value in expected.items():
+                assert torch.equal(batch[key], value), (make, key)
+
+
+def test_workers_give_the_same_batches_every_epoch(tiny_benchmark, tmp_path):
+    """num_workers > 0: persistent workers keep their KD-trees and follow set_epoch."""
+    dm = PatchDataModule(tiny_benchmark, 32, 20, 16, seed=3, cache_dir=tmp_path)
+    workers = PatchDataModule(tiny_benchmark, 32, 20, 16, seed=3, cache_dir=tmp_path, num_workers=2)
+    plain, pooled = dm.train_dataloader(), workers.train_dataloader()
+    for epoch in (0, 1):
+        plain.sampler.set_epoch(epoch)
+        pooled.sampler.set_epoch(epoch)
+        for a, b in zip(plain, pooled, strict=True):
+            assert torch.equal(a["points"], b["points"]) and torch.equal(a["index"], b["index"])
+
+
 def test_pooled_draws_take_the_same_count_from_all_clouds_together(tiny_benchmark, tmp_path):
     """draws=pooled (DeepFit's release): clouds × patches_per_shape centres drawn without
     replacement from all clouds' points at once, so the count per cloud varies."""

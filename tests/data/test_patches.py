@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from ablate.data.patches import _SMALL_K, PatchExtractor, morton_order, to_world
+from ablate.data.patches import _SMALL_K, PatchExtractor, make_patches, morton_order, nearest_neighbors, to_world
 
 
 @pytest.fixture
@@ -65,6 +65,32 @@ def test_duplicates_and_limits(cloud):
     assert torch.isfinite(flat.points).all() and flat.scale.item() == 1.0
     with pytest.raises(ValueError, match=r"r=501.*N=500"):
         PatchExtractor(cloud).extract(np.array([0]), 501)
+
+
+@pytest.mark.parametrize("r", [32, _SMALL_K + 1])
+def test_device_knn_gives_the_kd_trees_patches(cloud, r, monkeypatch):
+    """nearest_neighbors (distances + top-k, the datamodule.device path) against the KD-trees:
+    the same neighbours and distances, so the same patches; in blocks of queries too."""
+    extractor = PatchExtractor(cloud)
+    query = np.random.default_rng(2).choice(len(cloud), 40, replace=False)
+    kd = extractor.extract(query, r)
+    monkeypatch.setattr("ablate.data.patches._DISTANCE_BLOCK", 7 * len(cloud))  # blocks of 7 queries
+    idx, dist = nearest_neighbors(torch.from_numpy(cloud), torch.from_numpy(query), r)
+    assert torch.equal(idx, kd.neighbor_idx)  # random points: no ties
+    np.testing.assert_allclose(dist.numpy(), extractor.neighbors(query, r)[1], rtol=1e-12)
+    device = make_patches(torch.from_numpy(cloud), idx, dist)
+    for name in ("points", "rotation", "center", "scale"):
+        assert torch.equal(getattr(device, name), getattr(kd, name)), name
+
+
+def test_device_knn_puts_the_query_first_among_duplicates(cloud):
+    doubled = torch.from_numpy(np.concatenate([cloud, cloud]))
+    query = torch.arange(0, 1000, 50)
+    idx, dist = nearest_neighbors(doubled, query, 8)
+    assert torch.equal(idx[:, 0], query) and (dist[:, :2] == 0).all()
+    assert (idx[:, 1] - idx[:, 0]).abs().eq(500).all()  # the twin next
+    with pytest.raises(ValueError, match=r"r=1001.*N=1000"):
+        nearest_neighbors(doubled, query, 1001)
 
 
 def test_morton_order_is_a_local_permutation(cloud):

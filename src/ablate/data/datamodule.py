@@ -15,7 +15,7 @@ extracts them with one vectorised call per cloud, so KD-trees are built once per
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import lightning
@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from ablate.data.patches import PatchExtractor
+from ablate.data.patches import PatchExtractor, Patches, make_patches, nearest_neighbors
 from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
 
 DRAWS = ("per_shape", "pooled")  # how training patch centres are drawn (PatchDataModule)
@@ -50,36 +50,47 @@ class _CloudStore:
         return self.extractors[name]
 
 
+def assemble_batch(pairs: torch.Tensor, names: list[str], r: int,
+                   patches_of: Callable[[str, torch.Tensor], Patches],
+                   normals_of: Callable[[str], torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The batch dict (module docstring) of (B, 2) (shape, point) pairs, on their device, with
+    one vectorised extraction per cloud: patches_of(name, query (Q,)) -> Patches, normals_of(name)
+    -> that cloud's normals (N, 3) float32."""
+    b, device = len(pairs), pairs.device
+    out = {
+        "points": torch.empty(b, r, 3, device=device),
+        "normal": torch.empty(b, 3, device=device),
+        "point_normals": torch.empty(b, r, 3, device=device),
+        "rotation": torch.empty(b, 3, 3, device=device),
+        "shape": pairs[:, 0].clone(),
+        "index": pairs[:, 1].clone(),
+    }
+    for s in torch.unique(pairs[:, 0]).tolist():
+        rows = torch.nonzero(pairs[:, 0] == s).squeeze(1)
+        name, query = names[s], pairs[rows, 1]
+        patches, normals = patches_of(name, query), normals_of(name)
+        out["points"][rows] = patches.points
+        out["rotation"][rows] = patches.rotation
+        out["normal"][rows] = (normals[query].unsqueeze(1) @ patches.rotation).squeeze(1)
+        out["point_normals"][rows] = normals[patches.neighbor_idx] @ patches.rotation
+    return out
+
+
 class PatchBatches(Dataset):
-    """Dataset whose item for a (B, 2) array of (shape, point) pairs is a batch dict."""
+    """Dataset whose item for a (B, 2) array of (shape, point) pairs is a batch dict, its patches
+    made here with the clouds' KD-trees; with ``pairs_only`` (a loader tag), {"pairs": (B, 2),
+    "loader": tag}, for PatchDataModule.on_after_batch_transfer to make them on the device."""
 
-    def __init__(self, store: _CloudStore, names: list[str], r: int):
-        self.store, self.names, self.r = store, names, r
+    def __init__(self, store: _CloudStore, names: list[str], r: int, pairs_only: str | None = None):
+        self.store, self.names, self.r, self.pairs_only = store, names, r, pairs_only
 
-    def __getitem__(self, pairs: np.ndarray) -> dict[str, torch.Tensor]:
-        pairs = np.asarray(pairs, dtype=np.int64)
-        b = len(pairs)
-        out = {
-            "points": torch.empty(b, self.r, 3),
-            "normal": torch.empty(b, 3),
-            "point_normals": torch.empty(b, self.r, 3),
-            "rotation": torch.empty(b, 3, 3),
-            "shape": torch.from_numpy(pairs[:, 0].copy()),
-            "index": torch.from_numpy(pairs[:, 1].copy()),
-        }
-        for s in np.unique(pairs[:, 0]):  # one vectorised extraction per cloud in the batch
-            rows = np.flatnonzero(pairs[:, 0] == s)
-            name = self.names[s]
-            query = pairs[rows, 1]
-            patches = self.store.extractor(name).extract(query, self.r)
-            normals = self.store.cloud(name).normals
-            gt = torch.from_numpy(normals[query])
-            rows_t = torch.from_numpy(rows)
-            out["points"][rows_t] = patches.points
-            out["rotation"][rows_t] = patches.rotation
-            out["normal"][rows_t] = (gt.unsqueeze(1) @ patches.rotation).squeeze(1)
-            out["point_normals"][rows_t] = torch.from_numpy(normals[patches.neighbor_idx.numpy()]) @ patches.rotation
-        return out
+    def __getitem__(self, pairs: np.ndarray) -> dict:
+        pairs = torch.from_numpy(np.asarray(pairs, dtype=np.int64))
+        if self.pairs_only:
+            return {"pairs": pairs, "loader": self.pairs_only}
+        return assemble_batch(pairs, self.names, self.r,
+                              lambda name, query: self.store.extractor(name).extract(query.numpy(), self.r),
+                              lambda name: torch.from_numpy(self.store.cloud(name).normals))
 
 
 class BatchPlan(Sampler):
@@ -132,7 +143,9 @@ class PatchDataModule(lightning.LightningDataModule):
     ``.pidx`` points of a test shape, an int = the first ``eval_points`` entries of each shape's
     ``.pidx`` (already a random draw, the same positions for every cloud built together);
     val_patches_per_shape: a fixed seeded draw per validation cloud (the validation list, or
-    the None-split test shapes if the folder has none); cache_dir: see read_shape.
+    the None-split test shapes if the folder has none); cache_dir: see read_shape; device: None
+    makes patches in the loaders (KD-trees, CPU, in worker processes if num_workers > 0), "auto"
+    on the Trainer's device and any torch device name on that device (module docstring).
     """
 
     def __init__(
@@ -147,8 +160,11 @@ class PatchDataModule(lightning.LightningDataModule):
         num_workers: int = 0,
         cache_dir=None,
         draws: str = "per_shape",
+        device: str | None = None,
     ):
         super().__init__()
+        self.device = device
+        self._device_clouds: dict[tuple[str, str], tuple[torch.Tensor, torch.Tensor]] = {}
         if draws not in DRAWS:
             raise ValueError(f"datamodule.draws={draws!r}: expected one of {', '.join(DRAWS)}")
         self.draws = draws
@@ -257,9 +273,9 @@ class PatchDataModule(lightning.LightningDataModule):
             return 0, 1
         return self.trainer.global_rank, self.trainer.world_size
 
-    def _loader(self, names: list[str], plan: BatchPlan) -> DataLoader:
+    def _loader(self, names: list[str], plan: BatchPlan, tag: str) -> DataLoader:
         return DataLoader(
-            PatchBatches(self.store, names, self.r),
+            PatchBatches(self.store, names, self.r, pairs_only=tag if self.device else None),
             sampler=plan,
             batch_size=None,  # the plan yields whole batches
             num_workers=self.num_workers,
@@ -279,13 +295,13 @@ class PatchDataModule(lightning.LightningDataModule):
             # resumed at epoch e would start with epoch 0's draw: start the plan where Lightning's
             # fit loop is (the value it passes to set_epoch).
             plan.set_epoch(self.trainer.fit_loop.epoch_progress.current.processed)
-        return self._loader(self.train_names, plan)
+        return self._loader(self.train_names, plan, "train")
 
     def val_dataloader(self) -> DataLoader:
         """The same seeded draw of val_patches_per_shape points per validation cloud each time."""
         self.setup()
         plan = BatchPlan(self._val_pairs, self.batch_size, per_shape_batches=False, shard=self._shard())
-        return self._loader(self.val_names, plan)
+        return self._loader(self.val_names, plan, "val")
 
     def test_dataloader(self) -> DataLoader:
         """Every test shape's evaluation points in order, shape by shape; a batch holds one shape.
@@ -293,7 +309,32 @@ class PatchDataModule(lightning.LightningDataModule):
         self.setup()
         pairs = self._test_pairs(self.test_names)
         plan = BatchPlan(lambda _: pairs, self.batch_size, per_shape_batches=True, shard=self._shard())
-        return self._loader(self.test_names, plan)
+        return self._loader(self.test_names, plan, "test")
+
+    def on_after_batch_transfer(self, batch: dict, dataloader_idx: int) -> dict:
+        """With ``device`` set: the patches of the pairs the loader sent, made on the device."""
+        if "pairs" not in batch:
+            return batch
+        pairs = batch["pairs"] if self.device == "auto" else batch["pairs"].to(self.device)
+        names = {"train": self.train_names, "val": self.val_names, "test": self.test_names}[batch["loader"]]
+        def patches_of(name: str, query: torch.Tensor) -> Patches:
+            cloud = self._on_device(name, pairs.device)[0]
+            return make_patches(cloud, *nearest_neighbors(cloud, query, self.r))
+
+        return assemble_batch(pairs, names, self.r, patches_of, lambda name: self._on_device(name, pairs.device)[1])
+
+    def _on_device(self, name: str, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+        """A cloud's points (N, 3) float64 and normals (N, 3) float32 on ``device``, moved once."""
+        key = (name, str(device))
+        if key not in self._device_clouds:
+            cloud = self.cloud(name)
+            self._device_clouds[key] = (torch.as_tensor(cloud.points, dtype=torch.float64, device=device),
+                                        torch.as_tensor(cloud.normals, device=device))
+        return self._device_clouds[key]
+
+    def predict_dataloader(self) -> DataLoader:
+        """The test loader: a run predicts every test point (ablate.experiment.predict_all)."""
+        return self.test_dataloader()
 
     def iter_test_patches(self, names: list[str] | None = None, batch_size: int | None = None) -> Iterator[dict]:
         """Test batches without a DataLoader or Trainer: like test_dataloader, for ``names``

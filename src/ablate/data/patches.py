@@ -77,7 +77,7 @@ class PatchExtractor:
             raise ValueError(f"patch size r={r} must be between 1 and the cloud's N={n} points")
         query_idx = np.asarray(query_idx, dtype=np.int64).reshape(-1)
         dist, idx = self._knn(query_idx, r)
-        return _query_first(idx, query_idx), dist
+        return _query_first(torch.from_numpy(idx), torch.from_numpy(query_idx)).numpy(), dist
 
     def extract(self, query_idx: np.ndarray, r: int) -> Patches:
         """Patches of the ``r`` nearest neighbours of the points ``query_idx`` (Q,)."""
@@ -85,21 +85,7 @@ class PatchExtractor:
 
     def patches(self, idx: np.ndarray, dist: np.ndarray) -> Patches:
         """Patches from neighbour lists as ``neighbors`` returns them: idx, dist (Q, r)."""
-        center = self.points[idx[:, 0]]
-        # Distances come sorted: the last one is the patch radius.
-        scale = dist[:, -1]
-        scale = np.where(scale > 0, scale, 1.0)  # a patch of coincident points stays at the origin
-        offsets = self.points[idx] - center[:, None]  # (Q, r, 3)
-        unit = torch.from_numpy(offsets / scale[:, None, None])
-        rotation = pca_frame(unit)  # float64, PCA about the patch mean
-        local = unit @ rotation
-        return Patches(
-            points=local.float(),
-            rotation=rotation.float(),
-            center=torch.from_numpy(center).float(),
-            scale=torch.from_numpy(scale).float(),
-            neighbor_idx=torch.from_numpy(idx),
-        )
+        return make_patches(torch.from_numpy(self.points), torch.from_numpy(idx), torch.from_numpy(dist))
 
     def _knn(self, query_idx: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
         """Distances and cloud indices (Q, r) of the r nearest neighbours of each query point."""
@@ -120,6 +106,59 @@ class PatchExtractor:
         return unsorted_dist, unsorted_idx
 
 
+def make_patches(cloud: torch.Tensor, idx: torch.Tensor, dist: torch.Tensor) -> Patches:
+    """Patches of a cloud (N, 3) float64 from neighbour lists idx (Q, r) int64, each query first,
+    and their ascending distances (Q, r) float64, on the cloud's device."""
+    center = cloud[idx[:, 0]]
+    # Distances come sorted: the last one is the patch radius.
+    scale = dist[:, -1]
+    scale = torch.where(scale > 0, scale, 1.0)  # a patch of coincident points stays at the origin
+    unit = (cloud[idx] - center[:, None]) / scale[:, None, None]  # (Q, r, 3)
+    rotation = pca_frame(unit)  # float64, PCA about the patch mean
+    local = unit @ rotation
+    return Patches(points=local.float(), rotation=rotation.float(), center=center.float(), scale=scale.float(),
+                   neighbor_idx=idx)
+
+
+# Distances held at once by nearest_neighbors: 2^25 float64 values, 256 MiB.
+_DISTANCE_BLOCK = 2**25
+
+
+def nearest_neighbors(cloud: torch.Tensor, query_idx: torch.Tensor, r: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The r nearest neighbours of the points query_idx (Q,) of cloud (N, 3), by exact pairwise
+    distances and top-k on the cloud's device (the KD-tree's answer, up to the order of ties):
+    indices (Q, r) int64, each query point first, and distances (Q, r), ascending."""
+    n = len(cloud)
+    if not 1 <= r <= n:
+        raise ValueError(f"patch size r={r} must be between 1 and the cloud's N={n} points")
+    step = max(1, _DISTANCE_BLOCK // n)
+    dists, idxs = [], []
+    for start in range(0, len(query_idx), step):
+        # Not the matrix-product form: its cancellation error would reorder near ties.
+        d = torch.cdist(cloud[query_idx[start : start + step]], cloud, compute_mode="donot_use_mm_for_euclid_dist")
+        dist, idx = d.topk(r, dim=1, largest=False, sorted=True)
+        dists.append(dist)
+        idxs.append(idx)
+    return _query_first(torch.cat(idxs), query_idx), torch.cat(dists)
+
+
+def _query_first(idx: torch.Tensor, query_idx: torch.Tensor) -> torch.Tensor:
+    """Put each query point in column 0 of its neighbour row (Q, r).
+
+    A k-NN search orders points at distance 0 arbitrarily, so a duplicate of the query may come
+    first: swap the query into place, or (if duplicates crowd it out of the row) let it replace
+    the first entry, which is then also at distance 0.
+    """
+    if bool((idx[:, 0] == query_idx).all()):
+        return idx
+    rows = torch.arange(len(idx), device=idx.device)
+    hit = idx == query_idx[:, None]
+    pos = torch.where(hit.any(dim=1), hit.int().argmax(dim=1), 0)
+    idx = idx.clone()
+    idx[rows, pos] = idx[rows, 0]
+    idx[rows, 0] = query_idx
+    return idx
+
 def morton_order(points: np.ndarray) -> np.ndarray:
     """Indices (N,) that sort points (N, 3) along a Morton (Z-order) curve of their bounding cube,
     at 2^21 cells per side."""
@@ -137,23 +176,6 @@ def _spread_bits(v: np.ndarray) -> np.ndarray:
                         (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
         v = (v | v << np.uint64(shift)) & np.uint64(mask)
     return v
-
-
-def _query_first(idx: np.ndarray, query_idx: np.ndarray) -> np.ndarray:
-    """Put each query point in column 0 of its neighbour row (Q, r).
-
-    The KD-tree orders points at distance 0 arbitrarily, so a duplicate of the query may come
-    first: swap the query into place, or (if duplicates crowd it out of the row) let it replace
-    the first entry, which is then also at distance 0.
-    """
-    if (idx[:, 0] == query_idx).all():  # the usual case: no duplicates came first
-        return idx
-    rows = np.arange(len(idx))
-    hit = idx == query_idx[:, None]
-    pos = np.where(hit.any(axis=1), hit.argmax(axis=1), 0)
-    idx[rows, pos] = idx[rows, 0]
-    idx[rows, 0] = query_idx
-    return idx
 
 
 def to_world(local: torch.Tensor, rotation: torch.Tensor) -> torch.Tensor:
