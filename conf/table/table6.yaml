@@ -1,7 +1,8 @@
 # @package _global_
 # Table 6 (not in the paper): ablate's DeepFit baseline against DeepFit's released training
 # (+experiment=deepfit_release), each difference of the release switched alone on ablate's
-# baseline, and the full method (update + top-k, k = 50) on top of both, at r = 256. README:
+# baseline, the full method (update + top-k, k = 50) on top of both, and the release with
+# ablate's zero-initialised transformers, alone and under the full method, at r = 256. README:
 # "Differences from DeepFit's release". Columns as in table1.yaml.
 defaults:
   - override /hydra/sweeper: table
@@ -22,3 +23,6 @@ table:
     - {label: full on ablate, overrides: [+experiment=full, k=50], baseline: ablate}
     - {label: full on release, overrides: [+experiment=deepfit_release, selection=topk, update=pointwise, k=50],
        baseline: release}
+    - {label: release zero-init STN, overrides: [+experiment=deepfit_release, backbone.stn_init=zero], baseline: ablate}
+    - {label: full on release zero-init STN, overrides: [+experiment=deepfit_release, backbone.stn_init=zero,
+       selection=topk, update=pointwise, k=50], baseline: release zero-init STN}
