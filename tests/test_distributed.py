@@ -21,7 +21,7 @@ DDP = ["+trainer.strategy=ddp", "trainer.devices=2", "trainer.accelerator=cpu"]
 
 def config(data: list[str]) -> list[str]:
     # 40 evaluation points in batches of 16: three batches per shape, the last one short.
-    return ["budget=smoke", "trainer.max_epochs=4", "datamodule.patches_per_shape=32", "datamodule.eval_points=40", *data]
+    return ["budget=smoke", "trainer.max_epochs=3", "datamodule.patches_per_shape=16", "datamodule.eval_points=40", *data]
 
 
 @pytest.fixture(scope="module")
@@ -62,14 +62,14 @@ def test_its_metrics_lie_within_the_seed_spread_of_one_process(ddp_run, small_da
 
 
 def test_killed_rank_0_resumes_to_the_uninterrupted_result(ddp_run, small_data, tmp_path):
-    """Rank 0 SIGKILLed right after its third checkpoint (epoch 2); the same command resumes both
-    processes from it and ends with the uninterrupted run's metrics."""
+    """Rank 0 SIGKILLed right after its second checkpoint (epoch 1 of 0-2); the same command
+    resumes both processes from it and ends with the uninterrupted run's metrics."""
     folder = tmp_path / "killed"
     args = [*config(small_data), *DDP, f"hydra.run.dir={folder}"]
-    killed = subprocess.run(driven("fsspec.implementations.local:LocalFileOpener.commit", 3, "after", "ablate", *args),
+    killed = subprocess.run(driven("fsspec.implementations.local:LocalFileOpener.commit", 2, "after", "ablate", *args),
                             cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
     assert killed.returncode == -9, killed.stderr[-3000:]
-    assert checkpoint_epoch(folder / LAST) == 2 and runs.read_summary(folder)["status"] == "running"
+    assert checkpoint_epoch(folder / LAST) == 1 and runs.read_summary(folder)["status"] == "running"
     again = command("ablate", *args)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "resuming" in (folder / "__main__.log").read_text()

@@ -6,7 +6,8 @@ What is left out: labels (``name``, ``budget.name``/``description``), the top-le
 (``k``, ``neighbors``, ``points_per_patch``, ``jet_order``, ``update_neighbors``), which reach a
 run only through the component settings they are interpolated into (so ``k=50`` on the baseline,
 which selects nothing, changes nothing), how a run is shown or driven (progress bars, worker
-counts, checkpoint intervals, ``force``), and keys nobody reads (``+foo=1``).
+counts, where patches are made, checkpoint intervals, ``force``), and keys nobody reads
+(``+foo=1``). ``compile`` enters only when it is on, so that runs without it keep their hashes.
 
 The hash is computed from the composed config alone, before anything is built: Hydra's run
 folder name calls it through the ``run_id`` resolver, and the runner records it (with its
