@@ -77,10 +77,22 @@ def test_killed_rank_0_resumes_to_the_uninterrupted_result(ddp_run, small_data, 
     assert json.loads((folder / runs.SUMMARY).read_text())["config_hash"] == runs.read_summary(ddp_run)["config_hash"]
 
 
-def test_a_multi_device_run_in_a_local_sweep_is_refused(tmp_path):
-    result = command("ablate", "-m", "budget=smoke", *DDP, "seed=0,1", f"hydra.sweep.dir={tmp_path}")
+def test_more_processes_than_batches_is_refused_in_one_line(small_data, tmp_path):
+    result = command("ablate", "budget=smoke", *DDP[:1], "trainer.devices=3", "trainer.accelerator=cpu", *small_data,
+                     f"hydra.run.dir={tmp_path}")
     assert result.returncode == 2
     assert result.stderr.strip().splitlines()[-1] == (
-        "error: trainer.devices=2 in a sweep (-m): run a multi-device run on its own (without -m), or sweep "
-        "through the SLURM launcher (hydra/launcher=slurm), where SLURM starts one task per device")
+        "error: trainer.devices=3: the 2 validation batches per epoch do not give each of 3 processes one; "
+        "use fewer devices or a smaller datamodule.batch_size")
+
+
+def test_a_multi_device_run_in_a_local_sweep_is_refused(tmp_path):
+    for devices in ("2", "'2'", "[0,1]"):  # an int, a string, a list: every way of asking for several
+        result = command("ablate", "-m", "budget=smoke", *DDP[:1], f"trainer.devices={devices}", "trainer.accelerator=cpu",
+                         "seed=0,1", f"hydra.sweep.dir={tmp_path}")
+        assert result.returncode == 2
+        assert result.stderr.strip().splitlines()[-1].startswith("error: trainer.devices=")
+        assert result.stderr.strip().splitlines()[-1].endswith(
+            " in a sweep (-m): run a multi-device run on its own (without -m), or sweep through the SLURM launcher "
+            "(hydra/launcher=slurm), where SLURM starts one task per device")
     assert not list(tmp_path.rglob("summary.json"))

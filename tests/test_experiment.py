@@ -117,6 +117,12 @@ def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
         (["optimizer.lr=-1"], "optimizer/scheduler settings (optimizer.lr=-1; optimizer.weight_decay=0.0; "
                               "scheduler.milestones=[8, 11]; scheduler.gamma=0.1): Invalid learning rate: -1"),
         (["optimizer.lr=abc"], "optimizer/scheduler settings (optimizer.lr='abc';"),
+        (["fit.fallback_count=abc"], "fit.fallback_count='abc': expected an integer >= 0"),
+        (["loss.center=-1"], "loss.center=-1: expected a number >= 0"),
+        (["loss.neighbor_target=foo"], "loss.neighbor_target='foo': expected one of center, own"),
+        (["backbone.stn_init=ones"], "backbone.stn_init='ones': expected one of zero, default"),
+        (["datamodule.draws=random"], "datamodule.draws='random': expected one of per_shape, pooled"),
+        (["optimizer.weight_decay=abc"], "optimizer.weight_decay='abc': expected a number >= 0"),
     ],
 )
 def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):
@@ -126,6 +132,19 @@ def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):
     assert summary["status"] == "failed" and message in summary["error"]
     written = {p.name for p in tmp_path.iterdir() if not p.name.startswith(".")}
     assert {runs.ERROR, runs.SUMMARY} <= written <= {runs.ERROR, runs.SUMMARY, "resolved_config.yaml"}
+
+
+@pytest.mark.parametrize("override, message", [
+    ("datamodule.device=foo", "datamodule.device='foo': expected null, auto or a torch device (cpu, cuda, cuda:1)"),
+    ("datamodule.num_workers=-1", "datamodule.num_workers=-1: expected an integer >= 0"),
+])
+def test_bad_driving_settings_are_refused_even_for_a_complete_run(override, message, small_data, tmp_path):
+    """Keys outside the identity (where patches are made, worker processes) are checked before
+    a complete run is skipped: a bad value is refused, not quietly accepted."""
+    config = ["+experiment=pca", "neighbors=8", "budget=smoke", *small_data]
+    assert run(config, tmp_path)["status"] == "complete"
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        run([*config, override], tmp_path)
 
 
 def test_neighbourhood_larger_than_the_cloud_is_refused(small_data, tmp_path):

@@ -39,7 +39,9 @@ def main(cfg: DictConfig) -> float:
               "`defaults: [override /hydra/sweeper: table]` and `# @package _global_` first", file=sys.stderr)
         sys.exit(2)
     devices = OmegaConf.select(cfg, "trainer.devices")
-    if hydra_cfg.mode == RunMode.MULTIRUN and isinstance(devices, int) and devices > 1 and "SLURM_NTASKS" not in os.environ:
+    strategy = str(OmegaConf.select(cfg, "trainer.strategy", default="auto"))
+    one_device = str(devices) == "1" or (devices == "auto" and not strategy.startswith("ddp"))
+    if hydra_cfg.mode == RunMode.MULTIRUN and not one_device and "SLURM_NTASKS" not in os.environ:
         # Lightning starts the other processes of a multi-device run by running this command line
         # again, which under -m would start the whole sweep again in each of them.
         print(f"error: trainer.devices={devices} in a sweep (-m): run a multi-device run on its own (without -m), "

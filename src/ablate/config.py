@@ -45,6 +45,72 @@ def integer(cfg: DictConfig, key: str, minimum: int | None = None, hint: str = "
     return value
 
 
+def number(cfg: DictConfig, key: str, minimum: float = 0.0, hint: str = "") -> float:
+    """``cfg[key]`` as a real number >= minimum, or a ConfigError naming the key."""
+    value = OmegaConf.select(cfg, key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= minimum:
+        raise ConfigError(f"{key}={value!r}: expected a number >= {minimum:g}{hint}")
+    return float(value)
+
+
+def choice(cfg: DictConfig, key: str, allowed: tuple[str, ...]) -> str:
+    """``cfg[key]`` if it is one of ``allowed``, or a ConfigError naming the key."""
+    value = OmegaConf.select(cfg, key)
+    if value not in allowed:
+        raise ConfigError(f"{key}={value!r}: expected one of {', '.join(allowed)}")
+    return value
+
+
+# The settings of ablate's own components, checked when a config uses that component (a user's
+# own component with keys of the same names is left to its own checks).
+_LOSS_WEIGHTS = ("alpha1", "alpha2", "center", "consistency", "log_weight", "point_transform", "feature_transform")
+
+
+def _check_components(cfg: DictConfig) -> None:
+    from ablate.data.datamodule import DRAWS
+    from ablate.model.backbone import STN_INITS
+    from ablate.model.losses import NEIGHBOR_TARGETS, TRANSFORM_FORMS
+
+    def uses(group: str, target: str) -> bool:
+        return OmegaConf.select(cfg, f"{group}._target_") == target
+
+    if uses("loss", "ablate.model.losses.DeepFitLoss"):
+        for key in _LOSS_WEIGHTS:
+            if key in cfg.loss:
+                number(cfg, f"loss.{key}")
+        for key, allowed in (("neighbor_target", NEIGHBOR_TARGETS), ("transform_form", TRANSFORM_FORMS)):
+            if key in cfg.loss:
+                choice(cfg, f"loss.{key}", allowed)
+    if uses("backbone", "ablate.model.backbone.PointNetBackbone") and "stn_init" in cfg.backbone:
+        choice(cfg, "backbone.stn_init", STN_INITS)
+    if uses("fit", "ablate.model.fit.JetFitter"):
+        if "fallback_count" in cfg.fit:
+            integer(cfg, "fit.fallback_count", 0, hint=" (weights above fallback_weight needed to keep them)")
+        if "fallback_weight" in cfg.fit:
+            number(cfg, "fit.fallback_weight")
+    if "weight_decay" in (cfg.get("optimizer") or {}):
+        number(cfg, "optimizer.weight_decay")
+    if "draws" in cfg.datamodule:
+        choice(cfg, "datamodule.draws", DRAWS)
+
+
+def validate_driving(cfg: DictConfig) -> None:
+    """The settings that drive a run without changing its result (not in its identity), checked
+    before a complete run is skipped, so that a bad one is never accepted quietly."""
+    import torch
+
+    integer(cfg, "datamodule.num_workers", 0, hint=" (0: patches made in the main process)")
+    device = OmegaConf.select(cfg, "datamodule.device")
+    if device in (None, "auto"):
+        return
+    try:
+        kind = torch.device(device).type
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"datamodule.device={device!r}: expected null, auto or a torch device (cpu, cuda, cuda:1)") from None
+    if kind == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"datamodule.device={device}: this machine has no CUDA device; use null or auto")
+
+
 def validate(cfg: DictConfig) -> None:
     """Checks that need no data; data-dependent checks happen where the data is read.
 
@@ -73,6 +139,7 @@ def validate(cfg: DictConfig) -> None:
         integer(cfg, "trainer.max_epochs", 1)
         integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
         integer(cfg, "datamodule.patches_per_shape", 1)
+        _check_components(cfg)
     eval_points = OmegaConf.select(cfg, "datamodule.eval_points")
     if eval_points is not None:
         integer(cfg, "datamodule.eval_points", 1, hint=" or null (every .pidx point)")

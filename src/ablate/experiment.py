@@ -22,7 +22,7 @@ from tqdm import tqdm
 from ablate import runs
 from ablate.atomic import atomic_write_text
 from ablate.checkpoints import checkpoint_callbacks, resume_point
-from ablate.config import ConfigError, integer, validate
+from ablate.config import ConfigError, integer, validate, validate_driving
 from ablate.data.benchmark import ensure_benchmark
 from ablate.data.pcpnet import write_table
 from ablate.evaluation import evaluate_shapes, summarize
@@ -44,6 +44,7 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
     run_dir = Path(run_dir)
     inputs = identity_inputs(cfg)
     identity = identity_hash(inputs)
+    validate_driving(cfg)
     pin_threads(cfg)
     if rank_zero_only.rank != 0:
         # A process of a multi-device run other than the first (started by Lightning, or by the
@@ -219,6 +220,15 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
             f"datamodule.patches_per_shape={datamodule.patches_per_shape} patches < "
             f"datamodule.batch_size={datamodule.batch_size}; lower the batch size or draw more patches"
         )
+    world = trainer.world_size
+    if world > 1:  # every process needs a batch of each loop: Lightning stops on an empty one
+        counts = {"training": batches // world * world, "validation": len(datamodule.val_dataloader()),
+                  "test": len(datamodule.test_dataloader())}
+        short = {loop: count for loop, count in counts.items() if count < world}
+        if short:
+            loop, count = next(iter(short.items()))
+            raise ConfigError(f"trainer.devices={world}: the {count} {loop} batches per epoch do not give each of "
+                              f"{world} processes one; use fewer devices or a smaller datamodule.batch_size")
     if resume is not None:
         log.info("resuming %s from %s (saved in epoch %d at step %d)", run_dir, resume[0].relative_to(run_dir),
                  resume[1]["epoch"], resume[1]["step"])

@@ -8,6 +8,8 @@ footer: |-
     ablate +experiment=full                       the paper's method on the built-in benchmark
     ablate +experiment=topk k=50 data=meshes      DeepFit + top-k on the mesh benchmark
     ablate -m +table=table3 data=meshes           sweep a table's runs (conf/table/table3.yaml)
+    ablate +experiment=deepfit_release            DeepFit as its released code trains it
+    ablate +trainer.strategy=ddp trainer.devices=2   one run on two devices (README: several devices)
     python -m ablate.report                       tables from the run folders under runs/
   Tab completion: eval "$$(ablate -sc install=bash)". Hydra's own options: ablate --hydra-help.
   Run folders: runs/<data>/<budget>/<experiment>/<readable>-<identity>/ (README.md, "Run folders").
