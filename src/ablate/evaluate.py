@@ -57,7 +57,7 @@ def _data(cfg: DictConfig) -> dict:
 
 def trained_source(cfg: DictConfig) -> Source:
     from ablate import runs
-    from ablate.experiment import gather_predictions
+    from ablate.experiment import gather_predictions, predict_all
     from ablate.trained import load_run
 
     trained = load_run(cfg.run)
@@ -69,7 +69,7 @@ def trained_source(cfg: DictConfig) -> Source:
     def predict(datamodule):
         trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_model_summary=False,
                             enable_progress_bar=sys.stderr.isatty(), accelerator="cpu", devices=1)
-        return gather_predictions(trainer.predict(trained.module, dataloaders=datamodule.test_dataloader()), datamodule)
+        return gather_predictions(predict_all(trainer, trained.module, datamodule), datamodule)
 
     fields = {"experiment": summary.get("experiment"), "seed": summary.get("seed"), "budget": summary.get("budget"),
               "choices": summary.get("choices"),

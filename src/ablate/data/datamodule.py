@@ -118,10 +118,9 @@ class BatchPlan(Sampler):
         pairs = self.draw(epoch)
         groups = np.split(pairs, np.flatnonzero(np.diff(pairs[:, 0])) + 1) if self.per_shape else [pairs]
         batches = [g[i : i + self.batch_size] for g in groups for i in range(0, len(g), self.batch_size) if len(g)]
-        if self.drop_last:
-            batches = [b for b in batches if len(b) == self.batch_size]
         rank, world = self.shard
         if self.drop_last:
+            batches = [b for b in batches if len(b) == self.batch_size]
             batches = batches[: len(batches) // world * world]
         return batches[rank::world]
 
@@ -317,6 +316,7 @@ class PatchDataModule(lightning.LightningDataModule):
             return batch
         pairs = batch["pairs"] if self.device == "auto" else batch["pairs"].to(self.device)
         names = {"train": self.train_names, "val": self.val_names, "test": self.test_names}[batch["loader"]]
+
         def patches_of(name: str, query: torch.Tensor) -> Patches:
             cloud = self._on_device(name, pairs.device)[0]
             return make_patches(cloud, *nearest_neighbors(cloud, query, self.r))

@@ -159,6 +159,7 @@ def _query_first(idx: torch.Tensor, query_idx: torch.Tensor) -> torch.Tensor:
     idx[rows, 0] = query_idx
     return idx
 
+
 def morton_order(points: np.ndarray) -> np.ndarray:
     """Indices (N,) that sort points (N, 3) along a Morton (Z-order) curve of their bounding cube,
     at 2^21 cells per side."""
