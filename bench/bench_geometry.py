@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as `import ablate` sets it; before torch
@@ -28,19 +27,14 @@ from scipy.spatial import cKDTree
 from ablate.data.patches import morton_order
 from ablate.data.pcpnet import read_shape
 from ablate.geometry.pca import map_chunks, pca_frame, pca_normals, weighted_covariance
+from timing import wall_times
 
 ARMADILLO = Path(__file__).resolve().parents[2] / "shared" / "data" / "pcpnet"
 CHUNK = 16384
 
 
 def best_ms(fn, repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return 1e3 * min(times)
+    return 1e3 * min(wall_times(fn, repeats, warmup=1))
 
 
 def main() -> None:

@@ -12,7 +12,6 @@ runs the same on the CPU (slowly: a check that the script works).
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import torch
@@ -21,6 +20,7 @@ from hydra import compose, initialize_config_dir
 from ablate.config import CONF_DIR, register_resolvers
 from ablate.data.patches import PatchExtractor, make_patches, nearest_neighbors
 from ablate.lit import NormalEstimationModule
+from timing import wall_times
 
 
 def module(experiment: str, device: str) -> NormalEstimationModule:
@@ -38,17 +38,8 @@ def quadric_patches(batch: int, r: int, device: str) -> tuple[torch.Tensor, torc
 
 def seconds(step, steps: int, warmup: int, device: str) -> float:
     """Median seconds of ``steps`` calls after ``warmup`` untimed ones."""
-    sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
-    for _ in range(warmup):
-        step()
-    sync()
-    times = []
-    for _ in range(steps):
-        start = time.perf_counter()
-        step()
-        sync()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
+    sync = torch.cuda.synchronize if device.startswith("cuda") else None
+    return float(np.median(wall_times(step, steps, warmup, sync)))
 
 
 def model_rows(args) -> None:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import time
 
 import torch
 from torch import nn
@@ -38,6 +37,7 @@ from ablate.model import (
     TopKSelection,
 )
 from ablate.model.backbone import quaternion_to_rotation
+from timing import wall_times
 
 
 def conv_stack(channels: list[int], last_relu: bool = True) -> nn.Sequential:
@@ -123,14 +123,7 @@ def timed(step, steps: int, warmup: int) -> float:
 
     The fastest call is the one least disturbed by other processes on a shared machine.
     """
-    for _ in range(warmup):
-        step()
-    times = []
-    for _ in range(steps):
-        start = time.perf_counter()
-        step()
-        times.append(time.perf_counter() - start)
-    return min(times)
+    return min(wall_times(step, steps, warmup))
 
 
 def bench(est: NormalEstimator, args, bf16: bool = False) -> tuple[float, float]:

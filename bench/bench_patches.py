@@ -20,6 +20,7 @@ import torch
 
 from ablate.data.patches import PatchExtractor, make_patches, nearest_neighbors
 from ablate.data.pcpnet import read_shape
+from timing import wall_times
 
 ARMADILLO = Path(__file__).resolve().parents[2] / "shared" / "data" / "pcpnet"
 
@@ -44,31 +45,18 @@ def main() -> None:
     extractor = PatchExtractor(points)
     extractor.neighbors(query[:1], args.r)  # builds the KD-tree for this r
     build = time.perf_counter() - t0
-    kd = best_of(args.repeats, lambda: extractor.extract(query, args.r))
+    kd = min(wall_times(lambda: extractor.extract(query, args.r), args.repeats))
     cloud = torch.as_tensor(points, dtype=torch.float64, device=args.device)
     queries = torch.as_tensor(query, device=args.device)
 
-    def on_device():
-        make_patches(cloud, *nearest_neighbors(cloud, queries, args.r))
-        if cloud.is_cuda:
-            torch.cuda.synchronize()
-
-    device = best_of(args.repeats, on_device)
+    sync = torch.cuda.synchronize if cloud.is_cuda else None
+    device = min(wall_times(lambda: make_patches(cloud, *nearest_neighbors(cloud, queries, args.r)), args.repeats,
+                            sync=sync))
     print(f"{source}: {len(points)} points, {args.queries} patches of r={args.r} "
           f"({os.cpu_count()} CPUs, torch threads {torch.get_num_threads()}), best of {args.repeats}:")
     print(f"  loaders, KD-trees (datamodule.device=null): {args.queries / kd:9.0f} patches/s "
           f"(spatial sort and KD-tree {build:.3f} s once per cloud)")
     print(f"  device path on {args.device} (datamodule.device=auto): {args.queries / device:9.0f} patches/s")
-
-
-def best_of(repeats: int, step) -> float:
-    """Seconds of the fastest of ``repeats`` calls."""
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        step()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 if __name__ == "__main__":

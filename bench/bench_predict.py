@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,14 +24,11 @@ from ablate.classic import estimate_normals
 from ablate.data.clouds import read_cloud
 from ablate.predict import learned_normals
 from ablate.trained import load_run
+from timing import wall_times
 
 
 def timed(fn, repeats: int) -> tuple[float, float]:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
+    times = wall_times(fn, repeats)
     return min(times), statistics.median(times)
 
 
