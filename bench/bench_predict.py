@@ -3,7 +3,7 @@
 Run from the repository root on a quiet machine:
 
     python bench/bench_predict.py --run RUN_DIR [--cloud ../shared/data/pcpnet/armadillo100k.xyz]
-                                  [--chunk 512] [--repeats 3]
+                                  [--chunk 512] [--repeats 3] [--profile 1024]
 
 Times, wall clock, the whole computation of `ablate predict` after the cloud is read: KD-tree,
 patches, network (or fit) and the frame back, for the run's model and for
@@ -38,6 +38,8 @@ def main() -> None:
     parser.add_argument("--cloud", type=Path, default=Path("../shared/data/pcpnet/armadillo100k.xyz"))
     parser.add_argument("--chunk", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--profile", type=int, default=0, metavar="N",
+                        help="also profile the model on the first N patches and print where its time goes")
     args = parser.parse_args()
     points = read_cloud(args.cloud)
     trained = load_run(args.run)
@@ -48,6 +50,25 @@ def main() -> None:
           f"median {median:.1f} s, {len(points) / best:.0f} points/s")
     best, median = timed(lambda: estimate_normals(points, "jet", neighbors=18, order=2), args.repeats)
     print(f"jet, 18 neighbours, order 2: best {best:.2f} s, median {median:.2f} s")
+    if args.profile:
+        profile(points, trained, args.profile)
+
+
+@torch.no_grad()
+def profile(points: np.ndarray, trained, n: int) -> None:
+    """The model's operators on n patches (after one untimed pass), by their own CPU time."""
+    from torch.profiler import ProfilerActivity
+    from torch.profiler import profile as torch_profile
+
+    from ablate.data.patches import PatchExtractor
+
+    extractor = PatchExtractor(points)
+    patches = extractor.extract(extractor.spatial_order[:n], trained.points_per_patch)
+    estimator = trained.module.estimator
+    estimator(patches.points)
+    with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
+        estimator(patches.points)
+    print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=8))
 
 
 if __name__ == "__main__":
