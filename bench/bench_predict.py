@@ -3,10 +3,10 @@
 Run from the repository root on a quiet machine:
 
     python bench/bench_predict.py --run RUN_DIR [--cloud ../shared/data/pcpnet/armadillo100k.xyz]
-                                  [--chunk 512] [--repeats 3] [--profile 1024]
+                                  [--chunk 64] [--repeats 3] [--profile 1024]
 
 Times, wall clock, the whole computation of `ablate predict` after the cloud is read: KD-tree,
-patches, network (or fit) and the frame back, for the run's model and for
+patches, network (or fit) and the frame back, in the CLI's thread settings, for the run's model and for
 ``method=jet neighbors=18 jet_order=2``; prints the best and the median of ``--repeats``.
 Targets (issue 11): under 60 s for a budget=cpu model, under 15 s for the jet, on 2 cores.
 """
@@ -17,6 +17,7 @@ import argparse
 import statistics
 from pathlib import Path
 
+import ablate  # noqa: F401  first, as in the CLI: it sets OpenMP's wait policy before torch loads
 import numpy as np
 import torch
 
@@ -36,7 +37,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--run", type=Path, required=True, help="a complete trained run folder")
     parser.add_argument("--cloud", type=Path, default=Path("../shared/data/pcpnet/armadillo100k.xyz"))
-    parser.add_argument("--chunk", type=int, default=512)
+    parser.add_argument("--chunk", type=int, default=64)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--profile", type=int, default=0, metavar="N",
                         help="also profile the model on the first N patches and print where its time goes")
@@ -65,9 +66,9 @@ def profile(points: np.ndarray, trained, n: int) -> None:
     extractor = PatchExtractor(points)
     patches = extractor.extract(extractor.spatial_order[:n], trained.points_per_patch)
     estimator = trained.module.estimator
-    estimator(patches.points)
+    estimator(patches.points, fitted_only=True)
     with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
-        estimator(patches.points)
+        estimator(patches.points, fitted_only=True)
     print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=8))
 
 

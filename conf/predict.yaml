@@ -6,7 +6,7 @@ output: ???        # .normals (PCPNet), .ply (x y z nx ny nz) or .npy, by extens
 method: null       # with no run: pca or jet
 neighbors: 18      # classic methods: neighbours besides the point (CGAL's k)
 jet_order: 2       # classic jet: the n-jet order
-chunk: 512         # patches per batch: memory stays the same whatever the cloud's size
+chunk: 64          # patches per batch: memory stays the same whatever the cloud's size
 orient: false      # orient the normals consistently (CGAL's minimum-spanning-tree orientation; pip install cgal)
 orient_neighbors: 18  # the k-NN graph the orientation propagates over
 defaults:

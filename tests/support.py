@@ -49,9 +49,20 @@ def run(overrides: list[str], run_dir: Path):
 
 def command(module: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
     """`python -m MODULE ARGS` as a user runs it (Hydra's short errors), its output captured."""
+    return commands(module, [list(args)], cwd)[0]
+
+
+def commands(module: str, arg_lists: list[list[str]], cwd: Path = REPO) -> list[subprocess.CompletedProcess]:
+    """`python -m MODULE ARGS` for each ARGS of arg_lists, all started at once (each is mostly
+    Python's and torch's start-up), as ``command`` runs one; in the order of arg_lists."""
     env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
-    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, env=env, cwd=cwd,
-                          timeout=600)
+    started = [subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=env, cwd=cwd) for args in arg_lists]
+    done = []
+    for process, args in zip(started, arg_lists):
+        stdout, stderr = process.communicate(timeout=600)
+        done.append(subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr))
+    return done
 
 
 def build_procedural(*overrides: str) -> Path:

@@ -11,7 +11,7 @@ import pytest
 
 from ablate import runs
 from ablate.checkpoints import LAST
-from support import REPO, command, run
+from support import REPO, command, commands, run
 from test_faults import checkpoint_epoch, driven, _env
 
 pytestmark = pytest.mark.slow
@@ -87,9 +87,11 @@ def test_more_processes_than_batches_is_refused_in_one_line(small_data, tmp_path
 
 
 def test_a_multi_device_run_in_a_local_sweep_is_refused(tmp_path):
-    for devices in ("2", "'2'", "[0,1]"):  # an int, a string, a list: every way of asking for several
-        result = command("ablate", "-m", "budget=smoke", *DDP[:1], f"trainer.devices={devices}", "trainer.accelerator=cpu",
-                         "seed=0,1", f"hydra.sweep.dir={tmp_path}")
+    every_spelling = ("2", "'2'", "[0,1]")  # an int, a string, a list: every way of asking for several
+    results = commands("ablate", [["-m", "budget=smoke", *DDP[:1], f"trainer.devices={devices}", "trainer.accelerator=cpu",
+                                   "seed=0,1", f"hydra.sweep.dir={tmp_path / str(i)}"]
+                                  for i, devices in enumerate(every_spelling)])
+    for result in results:
         assert result.returncode == 2
         assert result.stderr.strip().splitlines()[-1].startswith("error: trainer.devices=")
         assert result.stderr.strip().splitlines()[-1].endswith(

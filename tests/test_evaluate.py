@@ -10,7 +10,7 @@ import pytest
 
 from ablate import runs
 from ablate.report import build_report
-from support import command, run
+from support import command, commands, run
 
 
 @pytest.fixture(scope="module")
@@ -79,14 +79,15 @@ def test_another_methods_results_become_a_column(source, tmp_path):
 
 def test_refusals_are_one_line(source, tmp_path):
     run_dir, root = source
-    for args, message in [
+    cases = [
         ([f"run={tmp_path}", f"data.root={root}"], f"error: {tmp_path}: not a run folder"),
         ([f"run={run_dir}", f"data.root={tmp_path / 'nope'}"], "error: "),
         ([f"run={run_dir}", f"data.root={root}", "eval_points=100000"], "error: eval_points=100000 but a test shape"),
         ([f"data.root={root}"], "error: give run=RUN_DIR (a trained run) or normals_dir=DIR"),
         ([f"normals_dir={tmp_path}", f"data.root={root}"], "error: normals_dir=... needs label=NAME"),
         ([f"normals_dir={tmp_path}", "label=x", "budget_name=cpu", f"data.root={root}"], f"error: {tmp_path}/"),
-    ]:
-        result = command("ablate.evaluate", *args, f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    ]
+    results = commands("ablate.evaluate", [[*args, f"runs_dir={tmp_path / 'runs'}"] for args, _ in cases], cwd=tmp_path)
+    for (_, message), result in zip(cases, results):
         assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
         assert result.stderr.strip().startswith(message), result.stderr

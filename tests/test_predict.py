@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 from omegaconf import OmegaConf
 
 from ablate import runs
 from ablate.classic import estimate_normals
 from ablate.predict import predict
-from support import REPO, command, run
+from support import REPO, commands, run
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +41,32 @@ def test_predict_gives_the_normals_of_the_runs_evaluation(trained, tmp_path):
     # how queries are batched (BLAS blocking), and the run's 6 written decimals.
     np.testing.assert_allclose(normals[index], evaluated, atol=2e-5)
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
+
+
+def test_a_failing_chunk_stops_the_threads_and_gives_torch_its_threads_back(trained):
+    """An error in one worker thread ends the prediction with that error, the queued chunks are
+    not run, and torch's thread count is what it was (the workers run torch on one thread)."""
+    from ablate.predict import learned_normals
+    from ablate.trained import load_run
+
+    run_dir, root = trained
+    points = np.loadtxt(f"{root}/octahedron.xyz")
+    trained_run = load_run(run_dir)
+    module = trained_run.module
+    calls, estimate = [], module.estimator.forward
+
+    def failing(patches, fitted_only=False):
+        calls.append(len(patches))
+        if len(calls) == 3:
+            raise RuntimeError("chunk 3 failed")
+        return estimate(patches, fitted_only=fitted_only)
+
+    threads = torch.get_num_threads()
+    module.estimator.forward = failing
+    with pytest.raises(RuntimeError, match="chunk 3 failed"):
+        learned_normals(points, module, trained_run.points_per_patch, chunk=8, progress=False)
+    assert torch.get_num_threads() == threads
+    assert len(calls) < len(points) // 8 - 4  # the queued chunks were cancelled
 
 
 def test_classic_method_needs_no_run(trained, tmp_path):
@@ -75,18 +102,19 @@ def test_the_shipped_model_predicts_the_shipped_cloud(tmp_path):
 def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_path):
     run_dir, root = trained
     out = tmp_path / "o.ply"
-    done = command("ablate.predict", f"run={run_dir}", f"input={root}/octahedron.xyz", f"output={out}")
-    assert done.returncode == 0, done.stderr
-    assert out.stat().st_size > 0 and "normals from run" in done.stdout + done.stderr
     (tmp_path / "bad.xyz").write_text("1 2 3\n1 2\n")
-    for args, message in [
+    cases = [
+        ([f"run={run_dir}", f"input={root}/octahedron.xyz", f"output={out}"], None),
         ([f"run={run_dir}", f"input={tmp_path / 'bad.xyz'}", "output=x.npy"], f"error: {tmp_path / 'bad.xyz'} line 2: expected 3 numbers, got 2"),
         ([f"run={tmp_path}", f"input={root}/octahedron.xyz", "output=x.npy"], f"error: {tmp_path}: not a run folder"),
         ([f"input={root}/octahedron.xyz", "output=x.npy"], "error: give run=RUN_DIR"),
         (["method=jet"], "error: input=FILE is missing"),
         (["method=jet", "jet_order=6", f"input={root}/octahedron.xyz", "output=x.npy"], "error: jet_order=6: the jet order must be"),
         (["method=pca", f"input={root}/octahedron.xyz", "output=x.txt"], "error: x.txt: cannot write .txt"),
-    ]:
-        result = command("ablate.predict", *args)
+    ]
+    done, *refused = commands("ablate.predict", [args for args, _ in cases])
+    assert done.returncode == 0, done.stderr
+    assert out.stat().st_size > 0 and "normals from run" in done.stdout + done.stderr
+    for (_, message), result in zip(cases[1:], refused):
         assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
         assert result.stderr.strip().startswith(message), result.stderr

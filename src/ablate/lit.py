@@ -92,7 +92,7 @@ class NormalEstimationModule(L.LightningModule):
         self._epoch_weights.clear()
 
     def validation_step(self, batch, batch_idx):
-        out = self.estimator(batch["points"])
+        out = self.estimator(batch["points"], fitted_only=True)
         angle = unoriented_angle_deg(out.normal, batch["normal"])
         self.val_squared_angle.update(angle.pow(2))
         self.val_within_10.update((angle < 10).float())
@@ -107,7 +107,7 @@ class NormalEstimationModule(L.LightningModule):
         self.val_within_10.reset()
 
     def predict_step(self, batch, batch_idx, dataloader_idx=0):
-        out = self.estimator(batch["points"])
+        out = self.estimator(batch["points"], fitted_only=True)
         with full_precision(out.normal):  # a float32 rotation under mixed precision
             normal = to_world(out.normal.float(), batch["rotation"])
         return {"shape": batch["shape"].cpu(), "index": batch["index"].cpu(), "normal": normal.cpu()}

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import hydra
@@ -26,22 +27,41 @@ register_resolvers()
 log = logging.getLogger("ablate.predict")
 
 
-@torch.no_grad()
-def learned_normals(points: np.ndarray, module, r: int, chunk: int = 512, progress: bool = True) -> np.ndarray:
-    """Unoriented normals (N, 3) float32 of every point of ``points`` (N, 3) from a trained module."""
+def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progress: bool = True) -> np.ndarray:
+    """Unoriented normals (N, 3) float32 of every point of ``points`` (N, 3) from a trained module.
+
+    The chunks go to one worker thread per torch thread, each running torch on one thread.
+    The network is many small operations per chunk; split over the cores, each would wake
+    threads that sleep between operations (OMP_WAIT_POLICY=PASSIVE, ablate/__init__.py), and
+    `ablate predict` on the 100k armadillo took 72 s instead of 36 s on 2 cores (README).
+    """
     from ablate.data.patches import PatchExtractor, to_world
 
     if len(points) < r:
         raise ConfigError(f"the cloud has {len(points)} points, but the model's patches need r={r}")
     extractor = PatchExtractor(points)
+    extractor.neighbors(extractor.spatial_order[:1], r)  # builds the KD-tree once, before threads share it
     normals = np.empty((len(points), 3), dtype=np.float32)
-    with tqdm(total=len(points), unit="pt", unit_scale=True, desc="normals", disable=None if progress else True) as bar:
-        for start in range(0, len(points), chunk):
-            query = extractor.spatial_order[start:start + chunk]
-            patches = extractor.extract(query, r)
-            out = module.estimator(patches.points)
+
+    def predict_chunk(start: int) -> int:
+        query = extractor.spatial_order[start:start + chunk]
+        patches = extractor.extract(query, r)
+        with torch.inference_mode():  # grad mode is per thread
+            out = module.estimator(patches.points, fitted_only=True)
             normals[query] = to_world(out.normal.float(), patches.rotation).numpy()
-            bar.update(len(query))
+        return len(query)
+
+    threads = torch.get_num_threads()
+    pool = ThreadPoolExecutor(threads)
+    torch.set_num_threads(1)
+    try:
+        with tqdm(total=len(points), unit="pt", unit_scale=True, desc="normals",
+                  disable=None if progress else True) as bar:
+            for done in pool.map(predict_chunk, range(0, len(points), chunk)):
+                bar.update(done)
+    finally:
+        pool.shutdown(cancel_futures=True)  # an error or Ctrl-C does not wait for the queued chunks
+        torch.set_num_threads(threads)
     return normals
 
 

@@ -3,7 +3,8 @@ import copy
 import pytest
 import torch
 
-from ablate.model.backbone import PointNetBackbone, PooledLayer, no_backbone, quaternion_to_rotation
+import ablate.model.backbone as backbone
+from ablate.model.backbone import PointNetBackbone, PooledLayer, _peak, no_backbone, quaternion_to_rotation
 
 
 def test_shapes_and_dims_scale_with_width(quadric_patches):
@@ -107,3 +108,19 @@ def test_pooled_layer_equals_linear_batchnorm_relu_max(activation):
     torch.testing.assert_close(layer(x), plain(x))  # eval mode: running statistics
     with torch.no_grad():  # the forward-only path
         torch.testing.assert_close(layer(x), plain(x))
+
+
+@pytest.mark.parametrize("b, n, c_in, c_out", [(12, 256, 32, 256), (5, 300, 128, 1024), (3, 7, 6, 10)])
+def test_forward_only_peak_is_made_in_blocks(b, n, c_in, c_out, monkeypatch):
+    """Without gradients the max-pooled product is made two patches at a time. At the network's
+    shapes (r >= 256 points, widths 0.25 and 1) every bit is that of the one product of the
+    training path; a tiny product may round a row differently with the rows beside it."""
+    x, weight = torch.randn(b, n, c_in), torch.randn(c_out, c_in)
+    whole = torch.nn.functional.linear(x, weight).amax(dim=1)
+    monkeypatch.setattr(backbone, "PEAK_BLOCK_BYTES", n * c_out * 4 * 2)
+    with torch.no_grad():
+        blocked = _peak(x, weight)
+    if n >= 256:
+        assert torch.equal(blocked, whole)
+    torch.testing.assert_close(blocked, whole)
+    assert torch.equal(_peak(x, weight.requires_grad_()).detach(), whole)  # the path with gradients

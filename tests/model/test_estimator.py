@@ -47,6 +47,39 @@ def test_output_shapes_with_update_and_topk(quadric_patches):
     assert set(out.transforms) == {"point", "feature"}
 
 
+class OwnUpdate(torch.nn.Module):
+    """A user's update written to the contract before ``rows``: forward(points, point_features)."""
+
+    def __init__(self, feature_dim):
+        super().__init__()
+        self.inner = PointwiseUpdate(feature_dim, m=8)
+
+    def forward(self, points, point_features):
+        return self.inner(points, point_features)
+
+
+@pytest.mark.parametrize("own", [False, True])
+def test_fitted_only_moves_the_fitted_points_bit_identically(own, quadric_patches):
+    """Inference moves only the top-k points through the update; every bit of the output is the
+    same as moving all of them, the neighbour search included (patches with tied distances)."""
+    est = perturb(learned(k=10)).eval()
+    if own:
+        est = NormalEstimator(est.backbone, est.weighting, est.selection, OwnUpdate(est.backbone.point_dim),
+                              est.fit).eval()
+        est.update.inner.load_state_dict(perturb(learned(k=10)).update.state_dict())
+    patch = quadric_patches(6, 40)
+    patch[:, 20:] = torch.round(patch[:, 20:] * 4) / 4  # a grid: many equal distances
+    with torch.no_grad():
+        every, fitted = est(patch), est(patch, fitted_only=True)
+    assert every.updated_points.shape == (6, 40, 3)
+    assert fitted.updated_points is None if not own else fitted.updated_points.shape == (6, 40, 3)
+    for name in ("normal", "point_normals", "fitted_points", "selected_weights", "selected_index"):
+        assert torch.equal(getattr(every, name), getattr(fitted, name)), name
+    torch.testing.assert_close(every.fitted_points, every.updated_points.gather(
+        1, every.selected_index.unsqueeze(-1).expand(-1, -1, 3)), rtol=0, atol=0)
+    assert not torch.equal(every.updated_points, every.patch_points)  # the update did move the points
+
+
 def test_topk_with_k_equal_r_is_no_selection(quadric_patches):
     est = perturb(learned(k=32)).eval()
     patch = quadric_patches(3, 32)

@@ -48,6 +48,25 @@ class SharedMLP(nn.Module):
         return x.reshape(*shape, x.shape[-1])
 
 
+PEAK_BLOCK_BYTES = 1 << 20  # products of this size stay in a core's cache
+
+
+def _peak(x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """max over points of x Wᵀ: x (B, N, C_in), weight (C_out, C_in) -> (B, C_out).
+
+    With gradients, one product and max with indices (whose backward is a cheap scatter).
+    Without, the product is made a few patches at a time and reduced at once, so the
+    (B*N, C_out) product, the widest tensor of the network, never leaves the cache (4-5x
+    faster on a CPU). A max is exact, and at the network's shapes the CPU's kernels give each
+    row of a block the bits of the one product (tests/model/test_backbone.py); a product may
+    in general round a row differently with the rows beside it, as a change of batch size does.
+    """
+    if torch.is_grad_enabled() and (x.requires_grad or weight.requires_grad):
+        return nn.functional.linear(x, weight).max(dim=1).values
+    step = max(1, PEAK_BLOCK_BYTES // (x.shape[1] * weight.shape[0] * x.element_size()))
+    return torch.cat([nn.functional.linear(block, weight).amax(dim=1) for block in x.split(step)])
+
+
 class PooledLayer(nn.Module):
     """max over points of [ReLU](BatchNorm(Linear(x))): (B, N, C_in) -> (B, C_out), computed pool-first.
 
@@ -88,10 +107,7 @@ class PooledLayer(nn.Module):
             mean, var = norm.running_mean, norm.running_var
         scale = norm.weight * torch.rsqrt(var + norm.eps)
         sign = torch.where(norm.weight < 0, -1.0, 1.0).detach()  # the sign of scale
-        flipped = nn.functional.linear(x, weight * sign.unsqueeze(1)).view(b, n, -1)
-        # max with indices has the cheap backward (a scatter), amax the cheap forward.
-        peak = flipped.max(dim=1).values if flipped.requires_grad else flipped.amax(dim=1)
-        extreme = sign * peak  # max_n z where scale >= 0, min_n z elsewhere
+        extreme = sign * _peak(x.view(b, n, -1), weight * sign.unsqueeze(1))  # max_n z where scale >= 0, min_n z elsewhere
         pooled = (extreme - mean) * scale + norm.bias
         return torch.relu(pooled) if self.activation else pooled
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from typing import Callable
 
@@ -10,7 +11,7 @@ from hydra.utils import instantiate
 from torch import nn
 
 from ablate.model.precision import full_precision
-from ablate.model.update import NoUpdate
+from ablate.model.update import NoUpdate, take_rows
 from ablate.model.weighting import UniformWeighting
 
 
@@ -25,7 +26,8 @@ class EstimatorOutput:
     selected_index: (B, K) indices of the fitted points in the patch, or None (all N, in order).
     fitted_points: (B, K, 3) the fitted points (after update and selection), QSTN frame.
     patch_points: (B, N, 3) every patch point before the update, QSTN frame.
-    updated_points: (B, N, 3) every patch point after the update, QSTN frame.
+    updated_points: (B, N, 3) every patch point after the update, QSTN frame; None when the
+        estimator ran with fitted_only (only the fitted points were moved).
     transforms: name -> (B, d, d) the backbone's learned transforms, for the loss's
         orthogonality terms: "point" the QSTN rotation, "feature" the feature STN's matrix.
     """
@@ -38,7 +40,7 @@ class EstimatorOutput:
     fitted_points: torch.Tensor
     transforms: dict[str, torch.Tensor]
     patch_points: torch.Tensor
-    updated_points: torch.Tensor
+    updated_points: torch.Tensor | None
 
 
 PARTS = ("backbone", "weighting", "selection", "update", "fit")  # the config groups of an estimator
@@ -73,13 +75,19 @@ class NormalEstimator(nn.Module):
             self.update = _build(update, feature_dim=backbone.point_dim)
         self.selection = selection
         self.fit = fit
+        # An update of the contract before ``rows`` (a user's own module) is asked for every point.
+        self._update_takes_rows = "rows" in inspect.signature(self.update.forward).parameters
 
     @property
     def trainable(self) -> bool:
         """Whether the estimator has parameters to learn (classic estimators do not)."""
         return any(p.requires_grad for p in self.parameters())
 
-    def forward(self, points: torch.Tensor) -> EstimatorOutput:
+    def forward(self, points: torch.Tensor, fitted_only: bool = False) -> EstimatorOutput:
+        """fitted_only: move only the fitted (top-k) points through the update, for inference,
+        where nothing else of the update is used. Their positions, and so every normal, are
+        bit-identical to moving every point; the update's neighbour search costs k/N as much.
+        updated_points is then None."""
         transforms: dict[str, torch.Tensor] = {}
         if self.backbone is None:
             rotation, features, global_feature = None, points, None  # uniform weights only use the shape
@@ -88,14 +96,15 @@ class NormalEstimator(nn.Module):
             points, rotation, transforms = out.points, out.rotation, out.transforms
             features, global_feature = out.point_features, out.global_feature
         weights = self.weighting(features, global_feature)
-        patch_points, points = points, self.update(points, features)
         index = self.selection(weights)
-        if index is None:
-            selected_points, selected_weights = points, weights
+        patch_points, updated_points = points, None
+        if fitted_only and index is not None and self._update_takes_rows:
+            selected_points = self.update(points, features, rows=index)
         else:
-            selected_points = points.gather(1, index.unsqueeze(-1).expand(-1, -1, 3))
-            selected_weights = weights.gather(1, index)
-        with full_precision(points):  # geometry stays float32 under mixed precision (model/precision.py)
+            updated_points = self.update(points, features)
+            selected_points = take_rows(updated_points, index)
+        selected_weights = take_rows(weights, index)
+        with full_precision(selected_points):  # geometry stays float32 under mixed precision (model/precision.py)
             normal, point_normals = self.fit(selected_points, selected_weights)
             if rotation is not None:
                 # Points were rotated as p @ R, so a normal n in that frame is n @ Rᵀ in the input frame.
@@ -111,7 +120,7 @@ class NormalEstimator(nn.Module):
             fitted_points=selected_points,
             transforms=transforms,
             patch_points=patch_points,
-            updated_points=points,
+            updated_points=updated_points,
         )
 
 
