@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ablate.data.benchmark import BUILDER_VERSION, MARKER, PARTIAL, BenchmarkConfigError, ensure_benchmark
+from ablate.data.benchmark import BUILD_LOCK, BUILDER_VERSION, MARKER, PARTIAL, BenchmarkConfigError, ensure_benchmark
 from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, check_benchmark, read_shape, read_shape_list
 
 REPO = Path(__file__).resolve().parents[2]
@@ -62,6 +62,22 @@ def test_deterministic_and_resume(tiny_benchmark, tiny_builder, tiny_params, tmp
     assert folder_bytes(again) == folder_bytes(tiny_benchmark)
 
 
+def test_builds_started_at_once_on_one_root_build_it_once(tiny_params, tmp_path):
+    """Two processes (a parallel sweep's first jobs) asking for the same fresh root at once: one
+    builds it, the other waits for it, both succeed, and the folder is that of one build."""
+    code = ("import json, sys; from ablate.data.benchmark import ensure_benchmark; "
+            "ensure_benchmark({'kind': 'procedural', 'root': sys.argv[1], 'progress': False, **json.loads(sys.argv[2])})")
+    root = tmp_path / "shared"
+    started = [subprocess.Popen([sys.executable, "-c", code, str(root), json.dumps(tiny_params)], stderr=subprocess.PIPE,
+                                text=True) for _ in range(2)]
+    errors = [process.communicate(timeout=300)[1] for process in started]
+    assert [process.returncode for process in started] == [0, 0], errors
+    alone = tmp_path / "alone"
+    ensure_benchmark({"kind": "procedural", "root": str(alone), "progress": False, **tiny_params})
+    assert folder_bytes(root) == folder_bytes(alone)
+    assert (root / MARKER).is_file() and not (root / PARTIAL).exists()
+
+
 def test_ensure_benchmark_errors(tmp_path, tiny_benchmark, tiny_params):
     with pytest.raises(BenchmarkConfigError, match="/nonexistent"):
         ensure_benchmark({"kind": "meshes", "root": str(tmp_path / "m"), "mesh_dir": "/nonexistent", "train": ["a"], "test": ["b"]})
@@ -88,7 +104,7 @@ def test_a_bad_mesh_is_refused_before_any_cloud_is_written(tmp_path):
     with pytest.raises(BenchmarkConfigError, match=r"flat.off: every face has zero area"):
         ensure_benchmark({"kind": "meshes", "root": str(root), "mesh_dir": str(meshes), "train": ["good"],
                           "test": ["flat"], "n_points": 500, "n_eval": 10, "progress": False})
-    assert not root.exists() or not list(root.iterdir())
+    assert [p.name for p in root.iterdir()] == [BUILD_LOCK]  # nothing but the build's lock
 
 
 def run_build(*overrides: str) -> subprocess.CompletedProcess:

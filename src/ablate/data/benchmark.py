@@ -20,11 +20,13 @@ skipping clouds already written by an interrupted build of the same parameters.
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import filelock
 import numpy as np
 from tqdm import tqdm
 
@@ -47,6 +49,8 @@ from ablate.data.shapes import ANALYTIC, PROCEDURAL
 BUILDER_VERSION = 1
 MARKER = "ablate_benchmark.json"
 PARTIAL = "ablate_benchmark.partial.json"  # parameters of a build in progress
+BUILD_LOCK = "ablate_benchmark.lock"  # held while a process builds or checks the folder
+log = logging.getLogger(__name__)
 
 Shape = tuple[np.ndarray, np.ndarray] | RoundedBox
 
@@ -247,6 +251,26 @@ def ensure_benchmark(data_cfg: Any) -> Path:
     args = _build_args(data_cfg)
     if not args["train"] or not args["test"]:
         raise BenchmarkConfigError(f"data config of kind {kind} needs non-empty train and test shape lists")
+    if (root / MARKER).is_file():  # built: the marker is written last, atomically
+        return _built(root, kind, data_cfg, args)
+    root.mkdir(parents=True, exist_ok=True)
+    # Two runs started at once on a fresh root (a parallel sweep's first jobs) build it once:
+    # the second waits for the first's marker instead of racing it through the same files.
+    # An OS file lock: a killed builder leaves no stale lock, and the next one resumes its build.
+    lock = filelock.FileLock(root / BUILD_LOCK)
+    try:
+        lock.acquire(timeout=0)
+    except filelock.Timeout:
+        log.info("waiting for another process building %s", root)
+        lock.acquire()
+    try:
+        return _built(root, kind, data_cfg, args)
+    finally:
+        lock.release()
+
+
+def _built(root: Path, kind: str, data_cfg: Any, args: dict) -> Path:
+    """root, checked against its marker, or built there first (only under the build lock)."""
     marker = root / MARKER
     if marker.is_file():
         built = json.loads(marker.read_text())
