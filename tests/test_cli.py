@@ -61,7 +61,9 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
     sweep = tmp_path / "runs"
     result = ablate("-m", "+experiment=jet", "jet_order=2,7", "neighbors=18", "budget=smoke", *small_data,
                     f"hydra.sweep.dir={sweep}")
-    assert result.returncode == 0, result.stderr
+    # Every job ran; the exit status says that one did not finish, and a line says which.
+    assert result.returncode == 1, result.stderr
+    assert [line for line in result.stderr.splitlines() if line.startswith("1 of 2 runs of the sweep did not finish (")]
     # Folder names: the readable part, then the identity hash.
     statuses = {p.parent.name.rsplit("-", 1)[0]: runs.read_summary(p.parent)["status"] for p in sweep.rglob(runs.SUMMARY)}
     assert statuses == {"n18-o2": "complete", "n18-o7": "failed"}
@@ -95,7 +97,7 @@ def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
 def test_a_table_column_that_cannot_compose_is_named_by_the_sweep_and_the_report(tmp_path):
     (tmp_path / "conf" / "table").mkdir(parents=True)
     (tmp_path / "conf" / "table" / "typo.yaml").write_text(
-        "# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\n"
+        "# @package _global_\n"
         "table:\n  title: typo\n  seeds: [0]\n  columns:\n    - {label: mine, overrides: [+experiment=baselin]}\n")
     sweep = ablate("-m", "+table=typo", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", f"hydra.sweep.dir={tmp_path / 'runs'}")
     assert sweep.returncode == 1 and "Traceback" not in sweep.stderr
@@ -114,7 +116,7 @@ def test_a_table_column_that_cannot_compose_is_named_by_the_sweep_and_the_report
 def test_a_table_sweep_with_a_failed_run_says_so_and_exits_1(small_data, tmp_path):
     (tmp_path / "conf" / "table").mkdir(parents=True)
     (tmp_path / "conf" / "table" / "half.yaml").write_text(
-        "# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\ntable:\n  title: half\n  seeds: [0]\n"
+        "# @package _global_\ntable:\n  title: half\n  seeds: [0]\n"
         "  columns:\n    - {label: ok, overrides: [+experiment=pca, neighbors=18]}\n"
         "    - {label: bad, overrides: [+experiment=jet, neighbors=18, jet_order=7]}\n")
     sweep = tmp_path / "runs"

@@ -69,7 +69,7 @@ def test_another_methods_results_become_a_column(source, tmp_path):
     np.testing.assert_allclose(theirs["rmse"], ours["rmse"], atol=1e-3)
     conf = tmp_path / "conf" / "table"
     conf.mkdir(parents=True)
-    (conf / "ext.yaml").write_text("# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\ntable:\n"
+    (conf / "ext.yaml").write_text("# @package _global_\ntable:\n"
                                    "  title: ext\n  seeds: [0]\n  columns:\n    - {label: theirs, external: mine}\n")
     build_report(tmp_path / "runs", tmp_path / "reports", tables=["ext"], config_dirs=[tmp_path / "conf"])
     cells = pd.read_csv(tmp_path / "reports" / "ext.csv", keep_default_na=False, na_values=[""])

@@ -10,8 +10,6 @@ from ablate import runs
 from support import command
 
 TABLE = '''# @package _global_
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: two
   seeds: [0]

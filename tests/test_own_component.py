@@ -44,8 +44,6 @@ temperature: 0.5
 
 TABLE = '''
 # @package _global_
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: "Mine: softmax weights against DeepFit's"
   seeds: [0, 1]

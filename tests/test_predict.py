@@ -111,6 +111,13 @@ def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_pa
         (["method=jet"], "error: input=FILE is missing"),
         (["method=jet", "jet_order=6", f"input={root}/octahedron.xyz", "output=x.npy"], "error: jet_order=6: the jet order must be"),
         (["method=pca", f"input={root}/octahedron.xyz", "output=x.txt"], "error: x.txt: cannot write .txt"),
+        # Refused before the normals are computed:
+        ([f"run={run_dir}", f"input={root}/octahedron.xyz", f"output={tmp_path / 'bad.xyz' / 'o.npy'}"],
+         f"error: {tmp_path / 'bad.xyz' / 'o.npy'}: {tmp_path / 'bad.xyz'} is a file, not a folder"),
+        ([f"run={run_dir}", f"input={root}/octahedron.xyz", "output=x.npy", "orient=no"],
+         "error: orient='no': expected true or false"),
+        ([f"run={run_dir}", f"input={root}/octahedron.xyz", "output=x.npy", "chunk=100000"],
+         "error: chunk=100000: at most 4096 patches per batch"),
     ]
     done, *refused = commands("ablate.predict", [args for args, _ in cases])
     assert done.returncode == 0, done.stderr

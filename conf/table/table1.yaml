@@ -3,8 +3,6 @@
 # A column: its label, the overrides that define its run (`python -m ablate OVERRIDES`), optionally
 # the label of the column it is tested against (`baseline`) and the paper's RMSE (`paper`: the six
 # splits, then the Average). `references`: the paper's columns that have no run of ours.
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: "Table 1: comparison with classic estimators"
   seeds: [0, 1]

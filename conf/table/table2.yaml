@@ -1,7 +1,5 @@
 # @package _global_
 # Table 2: top-k values; k = r is the baseline (no selection). Columns as in table1.yaml.
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: "Table 2: top-k selection (k = r: no selection)"
   seeds: [0, 1]

@@ -2,8 +2,6 @@
 # Table 3: baseline, + update, + top-k, + update + top-k, at r = 256 and 512. Columns as in
 # table1.yaml; `paper_improvement`: the paper's "improv." row (%, Average against the baseline).
 # The paper prints "256 +update+top-k" Stripes as 6.29 here and 6.28 in Table 1: each keeps its own.
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: "Table 3: ablation (top-k with k=50 for r=256, k=100 for r=512)"
   seeds: [0, 1, 2]

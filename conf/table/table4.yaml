@@ -1,8 +1,6 @@
 # @package _global_
 # Table 4 (not in the paper): the jet order, 1 (a plane) to 4, for DeepFit and the full method at
 # r = 256, each tested against its order 3 (the paper's). Columns as in table1.yaml.
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: "Table 4: jet order (r=256; full method: update + top-k, k=50)"
   seeds: [0, 1]

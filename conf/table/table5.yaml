@@ -2,8 +2,6 @@
 # Table 5 (not in the paper): one component at a time against DeepFit at r = 256: uniform weights
 # from the same backbone, the point update's neighbourhood m, and top-k (k = 50) at test time only
 # against top-k in training and test (the paper's Fig. 4 claim). Columns as in table1.yaml.
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: "Table 5: components one at a time (r=256, against DeepFit)"
   seeds: [0, 1]

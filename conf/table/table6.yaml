@@ -4,8 +4,6 @@
 # baseline, the full method (update + top-k, k = 50) on top of both, and the release with
 # ablate's zero-initialised transformers, alone and under the full method, at r = 256. README:
 # "Differences from DeepFit's release". Columns as in table1.yaml.
-defaults:
-  - override /hydra/sweeper: table
 table:
   title: "Table 6: ablate's baseline against DeepFit's release, one difference at a time (r=256)"
   seeds: [0, 1]

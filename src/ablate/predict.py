@@ -25,6 +25,7 @@ from ablate.console import quiet_console
 
 register_resolvers()
 log = logging.getLogger("ablate.predict")
+MAX_CHUNK = 4096  # patches per batch: about 2.5 GB in flight
 
 
 def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progress: bool = True) -> np.ndarray:
@@ -89,7 +90,7 @@ def orient_normals(points: np.ndarray, normals: np.ndarray, k: int) -> np.ndarra
 
 def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     """(points, normals, what computed them) for the predict config."""
-    from ablate.data.clouds import read_cloud
+    from ablate.data.clouds import check_output, read_cloud
 
     for key in ("input", "output"):
         if OmegaConf.is_missing(cfg, key) or not cfg[key]:
@@ -99,10 +100,17 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     if cfg.run is not None and cfg.method is not None:
         raise ConfigError(f"run={cfg.run} and method={cfg.method}: give one of them")
     chunk = integer(cfg, "chunk", 1, hint=" (patches per batch)")
+    if chunk > MAX_CHUNK:
+        raise ConfigError(f"chunk={chunk}: at most {MAX_CHUNK} patches per batch (each holds about 0.6 MB "
+                          "while it is computed); the default 64 is the fastest on a CPU")
+    if not isinstance(cfg.orient, bool):
+        raise ConfigError(f"orient={cfg.orient!r}: expected true or false")
+    orient_neighbors = integer(cfg, "orient_neighbors", 1) if cfg.orient else None
+    check_output(cfg.output)  # before the normals are computed, not after
     points = read_cloud(cfg.input)
     normals, source = _normals(cfg, points, chunk)
     if cfg.orient:
-        normals = orient_normals(points, normals, integer(cfg, "orient_neighbors", 1))
+        normals = orient_normals(points, normals, orient_neighbors)
         source += ", oriented"
     return points, normals, source
 
@@ -141,6 +149,9 @@ def main(cfg: DictConfig) -> None:
     except (ConfigError, CloudFormatError, RunFolderError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        print(f"interrupted: {cfg.output} was not written", file=sys.stderr)
+        sys.exit(130)
     log.info("%d normals from %s -> %s (%.1f s)", len(points), source, cfg.output, time.perf_counter() - start)
 
 

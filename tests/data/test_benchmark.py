@@ -62,6 +62,39 @@ def test_deterministic_and_resume(tiny_benchmark, tiny_builder, tiny_params, tmp
     assert folder_bytes(again) == folder_bytes(tiny_benchmark)
 
 
+def test_unfinished_builds_of_other_parameters_never_mix_into_a_resumed_one(tiny_params, tmp_path, monkeypatch):
+    """A build stopped after two clouds, then a build of other parameters stopped after one,
+    then that build finished: the folder is a clean build of the last parameters, not the first
+    build's second cloud taken as done."""
+    import ablate.data.benchmark as benchmark
+    from ablate.data.shapes import PROCEDURAL
+
+    shapes = {n: PROCEDURAL[n]() for n in tiny_params["train"] + tiny_params["test"]}
+    make_cloud = benchmark.make_cloud
+
+    def build(root, stop_after=None, **params):
+        made = []
+
+        def counted(*args, **kwargs):
+            if len(made) == stop_after:
+                raise KeyboardInterrupt  # the build is stopped here, between two clouds
+            made.append(1)
+            return make_cloud(*args, **kwargs)
+
+        monkeypatch.setattr(benchmark, "make_cloud", counted)
+        try:
+            benchmark.build_benchmark(root, shapes, progress=False, **{**tiny_params, **params})
+        except KeyboardInterrupt:
+            pass
+
+    root = tmp_path / "mixed"
+    build(root, stop_after=2, n_points=2000)
+    build(root, stop_after=1, n_points=1500)
+    build(root, n_points=1500)
+    build(tmp_path / "clean", n_points=1500)
+    assert folder_bytes(root) == folder_bytes(tmp_path / "clean")
+
+
 def test_builds_started_at_once_on_one_root_build_it_once(tiny_params, tmp_path):
     """Two processes (a parallel sweep's first jobs) asking for the same fresh root at once: one
     builds it, the other waits for it, both succeed, and the folder is that of one build."""
@@ -93,6 +126,16 @@ def test_ensure_benchmark_errors(tmp_path, tiny_benchmark, tiny_params):
         ensure_benchmark({"kind": "procedural", "root": str(tiny_benchmark), **{**tiny_params, "n_points": 3000}})
     assert ensure_benchmark({"kind": "procedural", "root": str(tiny_benchmark), **tiny_params}) == tiny_benchmark
     assert ensure_benchmark({"kind": "pcpnet", "root": str(tiny_benchmark)}) == tiny_benchmark
+
+
+def test_a_root_that_is_a_file_or_has_a_corrupt_marker_is_one_line(tiny_params, tmp_path):
+    (tmp_path / "afile").write_text("x\n")
+    with pytest.raises(BenchmarkConfigError, match=r"^data.root=.*afile is a file, not a folder"):
+        ensure_benchmark({"kind": "procedural", "root": str(tmp_path / "afile"), **tiny_params})
+    (tmp_path / "corrupt").mkdir()
+    (tmp_path / "corrupt" / MARKER).write_text('{"seed"\n')
+    with pytest.raises(BenchmarkConfigError, match=r"ablate_benchmark.json: not a readable benchmark marker"):
+        ensure_benchmark({"kind": "procedural", "root": str(tmp_path / "corrupt"), **tiny_params})
 
 
 def test_a_bad_mesh_is_refused_before_any_cloud_is_written(tmp_path):

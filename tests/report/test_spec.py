@@ -12,7 +12,7 @@ GOOD = {"label": "a", "overrides": ["+experiment=baseline"]}
 
 def write_table(tmp_path, body: str):
     (tmp_path / "table").mkdir(exist_ok=True)
-    header = "" if body.startswith("#") else "# @package _global_\ndefaults:\n  - override /hydra/sweeper: table\n"
+    header = "" if body.startswith("#") else "# @package _global_\n"
     (tmp_path / "table" / "bad.yaml").write_text(header + body)
     return TableConfig([tmp_path])
 
@@ -41,10 +41,7 @@ def test_the_shipped_tables_parse():
      "table/bad.yaml: table.columns[0].overrides = 'baseline': expected a list of key=value overrides"),
     ("table:\n  seeds: [0]\n  columns: []\n", "table/bad.yaml: table.title = None: expected str"),
     ("title: t\n", "table/bad.yaml: expected a `table:` section"),
-    ("# no package line\ndefaults:\n  - override /hydra/sweeper: table\ntable:\n  title: t\n",
-     "overrides +table=bad: In 'table/bad': Could not override 'hydra/sweeper@table.hydra.sweeper'"),
-    ("# @package _global_\ntable:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: []}]\n",
-     "table/bad.yaml: a table file starts with `# @package _global_` and has `defaults: [override /hydra/sweeper: table]`"),
+    ("# no package line\ntable:\n  title: t\n", "table/bad.yaml: the file's first line must be `# @package _global_`"),
     ("table:\n  title: t\n  seeds: [0]\n  columns: [{label: a, overrides: [+experiment=baseline, seed=5]}]\n",
      "table/bad.yaml: table.columns[0].overrides sets seed; the table's seeds are table.seeds"),
     ("table:\n  title: t\n  seeds: [0, 0]\n  columns: [{label: a, overrides: []}]\n",

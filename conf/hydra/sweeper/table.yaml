@@ -1,4 +1,6 @@
-# The jobs of a table sweep (+table=NAME): every column of conf/table/NAME.yaml at every seed of
-# its `table.seeds`, crossed with any sweep on the command line (src/hydra_plugins/ablate_table_sweeper/).
+# ablate's sweeper (the default, conf/config.yaml). With +table=NAME: every column of
+# conf/table/NAME.yaml at every seed of its `table.seeds`, crossed with any sweep on the command
+# line; without, Hydra's basic sweep. Exit status 1 if a run did not finish
+# (src/hydra_plugins/ablate_table_sweeper/).
 _target_: hydra_plugins.ablate_table_sweeper.table_sweeper.TableSweeper
 max_batch_size: null

@@ -117,6 +117,29 @@ def make_cloud(cloud: Cloud, shape: Shape, n_points: int, seed: int, pidx: np.nd
     return PointCloud(cloud.name, points.astype(np.float32), normals.astype(np.float32), pidx, None)
 
 
+CLOUD_FILES = ("xyz", "normals", "pidx", "curv")
+
+
+def _read_partial(partial: Path) -> dict | None:
+    """The parameters of an unfinished build (its partial marker), or None (none, or unreadable)."""
+    try:
+        return json.loads(partial.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _remove_clouds(root: Path, params: dict | None) -> None:
+    """Remove the cloud files of the unfinished build of ``params`` (every cloud file in root where
+    its marker is unreadable)."""
+    try:
+        names = [cloud.name for cloud in plan_benchmark(**params["shapes"])[0]]
+    except (TypeError, KeyError):
+        names = sorted({p.stem for ext in CLOUD_FILES for p in root.glob(f"*.{ext}")})
+    for name in names:
+        for ext in CLOUD_FILES:
+            (root / f"{name}.{ext}").unlink(missing_ok=True)
+
+
 def _cloud_done(root: Path, name: str) -> bool:
     # write_shape writes .pidx last, each file atomically.
     return all((root / f"{name}.{ext}").is_file() for ext in ("xyz", "normals", "pidx"))
@@ -164,8 +187,14 @@ def build_benchmark(
     }
     root.mkdir(parents=True, exist_ok=True)
     partial = root / PARTIAL
-    # Resume only a build of the same parameters; otherwise every cloud is rewritten.
-    resume = partial.is_file() and json.loads(partial.read_text()) == params
+    # Resume only a build of the same parameters. The clouds of an unfinished build of other
+    # parameters are removed first, and only then is the partial marker rewritten: a later
+    # resume of this build must never take them for its own (a build killed while removing
+    # them removes them again).
+    previous = _read_partial(partial)
+    resume = previous == params
+    if partial.is_file() and not resume:
+        _remove_clouds(root, previous)
     atomic_write_text(partial, json.dumps(params, indent=2))
 
     clouds, lists = plan_benchmark(train, test, analytic, validation)
@@ -253,16 +282,22 @@ def ensure_benchmark(data_cfg: Any) -> Path:
         raise BenchmarkConfigError(f"data config of kind {kind} needs non-empty train and test shape lists")
     if (root / MARKER).is_file():  # built: the marker is written last, atomically
         return _built(root, kind, data_cfg, args)
-    root.mkdir(parents=True, exist_ok=True)
     # Two runs started at once on a fresh root (a parallel sweep's first jobs) build it once:
     # the second waits for the first's marker instead of racing it through the same files.
     # An OS file lock: a killed builder leaves no stale lock, and the next one resumes its build.
+    if root.exists() and not root.is_dir():
+        raise BenchmarkConfigError(f"data.root={root} is a file, not a folder: set data.root to a folder")
     lock = filelock.FileLock(root / BUILD_LOCK)
     try:
-        lock.acquire(timeout=0)
-    except filelock.Timeout:
-        log.info("waiting for another process building %s", root)
-        lock.acquire()
+        root.mkdir(parents=True, exist_ok=True)
+        try:
+            lock.acquire(timeout=0)
+        except filelock.Timeout:
+            log.info("waiting for another process building %s", root)
+            lock.acquire()
+    except OSError as err:
+        raise BenchmarkConfigError(f"data.root={root}: cannot build a benchmark there ({err.strerror}); "
+                                   "set data.root to a writable folder") from None
     try:
         return _built(root, kind, data_cfg, args)
     finally:
@@ -273,7 +308,11 @@ def _built(root: Path, kind: str, data_cfg: Any, args: dict) -> Path:
     """root, checked against its marker, or built there first (only under the build lock)."""
     marker = root / MARKER
     if marker.is_file():
-        built = json.loads(marker.read_text())
+        try:
+            built = json.loads(marker.read_text())
+        except ValueError as err:
+            raise BenchmarkConfigError(f"{marker}: not a readable benchmark marker ({err}); "
+                                       "delete the folder to build it again") from None
         wanted = {k: args[k] for k in ("n_points", "n_eval", "seed")}
         wanted["shapes"] = {k: args[k] for k in ("train", "test", "analytic", "validation")}
         if {k: built.get(k) for k in wanted} != wanted or built.get("builder_version") != BUILDER_VERSION:

@@ -9,6 +9,7 @@ optional extra). Writers: ``.normals`` (PCPNet's layout), ``.ply`` (x y z nx ny 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -126,13 +127,28 @@ def _read_las(path: Path) -> np.ndarray:
     return np.stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)], axis=1)
 
 
-def write_normals(path: str | Path, points: np.ndarray, normals: np.ndarray) -> None:
-    """Write normals (N, 3) by extension: .normals (text, PCPNet), .ply (with the points), .npy."""
+def check_output(path: str | Path) -> Path:
+    """``path`` if normals can be written there (a known extension, not a folder, its parent a
+    folder or creatable), else CloudFormatError: checked before the normals are computed."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in WRITE_SUFFIXES:
         raise CloudFormatError(f"{path}: cannot write {suffix or '(no extension)'}; expected one of "
                                f"{', '.join(WRITE_SUFFIXES)}")
+    if path.is_dir():
+        raise CloudFormatError(f"{path}: is a folder; give output= a file name")
+    parent = next((p for p in path.absolute().parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise CloudFormatError(f"{path}: {parent} is a file, not a folder")
+    if parent is not None and not os.access(parent, os.W_OK):
+        raise CloudFormatError(f"{path}: {parent} is not writable")
+    return path
+
+
+def write_normals(path: str | Path, points: np.ndarray, normals: np.ndarray) -> None:
+    """Write normals (N, 3) by extension: .normals (text, PCPNet), .ply (with the points), .npy."""
+    path = check_output(path)
+    suffix = path.suffix.lower()
     normals = np.asarray(normals, dtype=np.float32)
     if suffix == ".normals":
         write_table(path, normals, "%.6f")

@@ -140,9 +140,8 @@ def table_spec(name: str, cfg) -> TableSpec:
     if not OmegaConf.is_config(node):
         raise ConfigError(f"{where}: expected a `table:` section with title, seeds and columns "
                           "(and `# @package _global_` as the file's first line)")
-    if OmegaConf.select(cfg, "hydra.sweeper._target_", default="").rsplit(".", 1)[-1] != "TableSweeper":
-        raise ConfigError(f"{where}: a table file starts with `# @package _global_` and has "
-                          "`defaults: [override /hydra/sweeper: table]`, so that `-m +table=NAME` sweeps its columns")
+    if "table" in node and "title" not in node:  # a file without the package line lands under table.table
+        raise ConfigError(f"{where}: the file's first line must be `# @package _global_`")
     try:
         raw = OmegaConf.to_container(node, resolve=True)
     except OmegaConfBaseException as err:

@@ -1,4 +1,5 @@
-"""Hydra sweeper for ``python -m ablate -m +table=NAME``: the jobs of a table, read from its file.
+"""Hydra sweeper of ``python -m ablate -m``: ``+table=NAME``'s jobs are those of a table, read
+from its file; other sweeps are Hydra's basic ones; both exit 1 if a run did not finish.
 
 A table file (``conf/table/NAME.yaml``) lists columns, each defined by the overrides of its run,
 and the seeds. The sweep runs every column at every seed (a classic column, which has no
@@ -12,10 +13,11 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.utils import JobReturn
 from hydra.errors import CompactHydraException, ConfigCompositionException, HydraException
 from omegaconf import OmegaConf
 
@@ -25,29 +27,39 @@ from ablate.identity import run_id
 log = logging.getLogger(__name__)
 
 
+def raise_unless_finished(results: list[Sequence[JobReturn]], what: str) -> None:
+    """A sweep that did not finish every run must not look finished: exit status 1, naming them.
+
+    results: the launcher's returns, batch by batch; main returns NaN for a failed or refused run.
+    Reading a return value re-raises a job's exception, as BasicSweeper does.
+    """
+    jobs = [result for batch in results for result in batch]
+    unfinished = [str(r.working_dir) for r in jobs if isinstance(r.return_value, float) and math.isnan(r.return_value)]
+    if unfinished:
+        raise CompactHydraException(
+            f"{len(unfinished)} of {len(jobs)} {what} did not finish ({', '.join(unfinished)}); "
+            "their errors are above and in their run folders; run the same command again to finish them")
+
+
 class TableSweeper(BasicSweeper):
-    """BasicSweeper whose jobs are the columns x seeds of the composed config's ``table``."""
+    """The sweeper of ``python -m ablate -m`` (conf/config.yaml): with ``+table=NAME`` its jobs are
+    the columns x seeds of the composed config's ``table``; without, Hydra's basic sweep of the
+    command line's values. Either way the exit status is 1 if a run did not finish."""
 
     def sweep(self, arguments: list[str]) -> Any:
         assert self.config is not None and self.launcher is not None and self.hydra_context is not None
+        if OmegaConf.select(self.config, "hydra.runtime.choices.table") is None:
+            returns = super().sweep(arguments)
+            raise_unless_finished(returns, "runs of the sweep")
+            return returns
         jobs = self.table_jobs(arguments)
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
         size = self.max_batch_size or len(jobs)
-        returns, unfinished = [], []
-        for start in range(0, len(jobs), size):
-            results = self.launcher.launch(jobs[start:start + size], initial_job_idx=start)
-            for result in results:
-                value = result.return_value  # re-raises a job's exception, as BasicSweeper does
-                if isinstance(value, float) and math.isnan(value):  # main's mark of a failed or refused run
-                    unfinished.append(str(result.working_dir))
-            returns.append(results)
-        if unfinished:
-            # A sweep that did not finish its table must not look finished (exit status 1).
-            raise CompactHydraException(
-                f"{len(unfinished)} of {len(jobs)} runs of the table did not finish ({', '.join(unfinished)}); "
-                "their errors are above and in their run folders; run the same command again to finish them")
+        returns = [self.launcher.launch(jobs[start:start + size], initial_job_idx=start)
+                   for start in range(0, len(jobs), size)]
+        raise_unless_finished(returns, "runs of the table")
         return returns
 
     def table_jobs(self, arguments: list[str]) -> list[list[str]]:
@@ -55,8 +67,6 @@ class TableSweeper(BasicSweeper):
         from ablate.report.spec import table_spec  # Hydra imports every plugin at start-up: keep this light
 
         name = OmegaConf.select(self.config, "hydra.runtime.choices.table")
-        if name is None:
-            raise ConfigCompositionException("hydra/sweeper=table sweeps a table: add +table=NAME (conf/table/NAME.yaml)")
         try:  # checked as the report checks it, before anything runs
             spec = table_spec(name, self.config)
         except ConfigError as err:
