@@ -21,6 +21,7 @@ from torch import nn
 
 from ablate.model.estimator import EstimatorOutput
 from ablate.model.precision import full_precision
+from ablate.model.update import take_rows
 
 NEIGHBOR_TARGETS = ("center", "own")
 TRANSFORM_FORMS = ("product", "elementwise")
@@ -100,7 +101,5 @@ class DeepFitLoss(nn.Module):
         if point_normals_gt is None:
             raise ValueError("loss.neighbor_target=own needs the patch points' ground-truth normals "
                              "(the batch's point_normals)")
-        own = point_normals_gt.to(gt.dtype)
-        if output.selected_index is not None:  # the fitted points are the selected ones
-            own = own.gather(1, output.selected_index.unsqueeze(-1).expand(-1, -1, 3))
-        return own
+        # The fitted points are the selected ones (all of them where selected_index is None).
+        return take_rows(point_normals_gt.to(gt.dtype), output.selected_index)
