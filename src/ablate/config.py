@@ -45,6 +45,15 @@ def integer(cfg: DictConfig, key: str, minimum: int | None = None, hint: str = "
     return value
 
 
+def boolean(cfg: DictConfig, key: str, default: bool | None = None, true: str = "", false: str = "") -> bool:
+    """``cfg[key]`` (``default`` where absent) as a bool, or a ConfigError naming the key; ``true``
+    and ``false`` say what each value means in the message."""
+    value = OmegaConf.select(cfg, key, default=default)
+    if not isinstance(value, bool):
+        raise ConfigError(f"{key}={value!r}: expected true{true} or false{false}")
+    return value
+
+
 def number(cfg: DictConfig, key: str, minimum: float = 0.0, hint: str = "") -> float:
     """``cfg[key]`` as a real number >= minimum, or a ConfigError naming the key."""
     value = OmegaConf.select(cfg, key)

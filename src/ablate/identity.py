@@ -27,7 +27,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ablate.config import ConfigError
+from ablate.config import ConfigError, boolean
 
 HASH_LENGTH = 10
 # Read by a learned run only: classic estimators are deterministic and are not trained.
@@ -52,7 +52,7 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
     """
     from ablate.model.estimator import PARTS  # the component groups an estimator is built from
 
-    learned = _flag(cfg, "learned")
+    learned = boolean(cfg, "learned", true=" (a trained network)", false=" (a classic fit)")
     sections = ("data", *PARTS, "datamodule", *(TRAINING if learned else ()))
     inputs: dict[str, Any] = {"learned": learned}
     for section in sections:
@@ -73,10 +73,8 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
         inputs["backbone"] = {"_target_": inputs["backbone"].get("_target_")}
     else:
         inputs["seed"] = cfg.seed
-        compiled = cfg.get("compile", False)
-        if not isinstance(compiled, bool):
-            raise ConfigError(f"compile={compiled!r}: expected true (torch.compile the backbone) or false")
-        if compiled:  # compiled kernels round differently; recorded only when on, so other identities stand
+        # Compiled kernels round differently; recorded only when on, so other identities stand.
+        if boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)"):
             inputs["compile"] = True
     return inputs
 
@@ -131,10 +129,3 @@ def identity_hash(inputs: dict[str, Any]) -> str:
 def run_id(cfg: DictConfig) -> str:
     """The identity hash of a composed config (what the ``run_id`` resolver returns)."""
     return identity_hash(identity_inputs(cfg))
-
-
-def _flag(cfg: DictConfig, key: str) -> bool:
-    value = cfg.get(key)
-    if not isinstance(value, bool):
-        raise ConfigError(f"{key}={value!r}: expected true (a trained network) or false (a classic fit)")
-    return value

@@ -20,12 +20,12 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from ablate.config import CONF_DIR, ConfigError, integer, register_resolvers
+from ablate.config import CONF_DIR, ConfigError, boolean, integer, register_resolvers
 from ablate.console import quiet_console
 
 register_resolvers()
 log = logging.getLogger("ablate.predict")
-MAX_CHUNK = 4096  # patches per batch: about 2.5 GB in flight
+MAX_CHUNK = 4096  # patches per batch: about 2.5 GB each, one batch in flight per thread
 
 
 def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progress: bool = True) -> np.ndarray:
@@ -103,9 +103,7 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     if chunk > MAX_CHUNK:
         raise ConfigError(f"chunk={chunk}: at most {MAX_CHUNK} patches per batch (each holds about 0.6 MB "
                           "while it is computed); the default 64 is the fastest on a CPU")
-    if not isinstance(cfg.orient, bool):
-        raise ConfigError(f"orient={cfg.orient!r}: expected true or false")
-    orient_neighbors = integer(cfg, "orient_neighbors", 1) if cfg.orient else None
+    orient_neighbors = integer(cfg, "orient_neighbors", 1) if boolean(cfg, "orient") else None
     check_output(cfg.output)  # before the normals are computed, not after
     points = read_cloud(cfg.input)
     normals, source = _normals(cfg, points, chunk)
