@@ -33,10 +33,10 @@ def main(cfg: DictConfig) -> float:
     hydra_cfg = HydraConfig.get()
     table = hydra_cfg.runtime.choices.get("table")
     if table is not None and (hydra_cfg.mode != RunMode.MULTIRUN or "TableSweeper" not in str(hydra_cfg.sweeper.get("_target_"))):
-        # Without -m, or from a file that does not select the table sweeper, +table=NAME would
-        # quietly run the default experiment once.
-        print(f"error: +table={table} is a sweep of the table's columns: run it with -m, from a table file with "
-              "`defaults: [override /hydra/sweeper: table]` and `# @package _global_` first", file=sys.stderr)
+        # Without -m, or under another sweeper given on the command line, +table=NAME would
+        # quietly run the default experiment once (or sweep without the table's columns).
+        print(f"error: +table={table} is a sweep of the table's columns: run it with -m and ablate's sweeper "
+              "(hydra/sweeper=table, the default)", file=sys.stderr)
         sys.exit(2)
     devices = OmegaConf.select(cfg, "trainer.devices")
     strategy = str(OmegaConf.select(cfg, "trainer.strategy", default="auto"))
