@@ -33,8 +33,8 @@ def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progres
 
     The chunks go to one worker thread per torch thread, each running torch on one thread.
     The network is many small operations per chunk; split over the cores, each would wake
-    threads that sleep between operations (OMP_WAIT_POLICY=PASSIVE, ablate/__init__.py), and
-    `ablate predict` on the 100k armadillo took 72 s instead of 36 s on 2 cores (README).
+    threads that sleep between operations (OMP_WAIT_POLICY=PASSIVE, ablate/__init__.py): about
+    twice as slow on 2 cores (README, bench_predict.py).
     """
     from ablate.data.patches import PatchExtractor, to_world
 
