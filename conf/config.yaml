@@ -28,6 +28,7 @@ neighbors: 18             # classic baselines: neighbours besides the query poin
 update_neighbors: 16      # m: neighbours inside the patch for the point update
 seed: 0
 learned: true             # a trained network (false: a classic fit, deterministic, not seeded)
+train_scale: 1            # the budget's training times N: its epochs and LR milestones (Table 7)
 force: false              # run again from scratch, removing this config's earlier results
 threads: null             # torch threads per run (null: every CPU the run may use), whatever the launcher
 compile: false            # torch.compile the backbone (bench/bench_model.py: whether it pays on your device)
@@ -60,12 +61,12 @@ optimizer:
 scheduler:
   _target_: torch.optim.lr_scheduler.MultiStepLR
   _partial_: true
-  milestones: [200, 500]
+  milestones: ['${times:200,${train_scale}}', '${times:500,${train_scale}}']
   gamma: 0.1
 
 trainer:
   _target_: lightning.Trainer
-  max_epochs: 600
+  max_epochs: ${times:600,${train_scale}}
   accelerator: auto
   devices: 1
   log_every_n_steps: 10

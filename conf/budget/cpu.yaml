@@ -3,7 +3,7 @@
 # What it changes against the paper budget, and nothing else:
 budget:
   name: cpu
-  description: "backbone width 0.25; 12 epochs of 64 patches per shape, batch 64, LR steps at 8 / 11; first 250 .pidx points per test shape"
+  description: "backbone width 0.25; 12 epochs of 64 patches per shape, batch 64, LR steps at 8 / 11 (times train_scale); first 250 .pidx points per test shape"
 backbone:
   width: 0.25
 datamodule:
@@ -12,6 +12,6 @@ datamodule:
   eval_points: 250
   val_patches_per_shape: 16
 scheduler:
-  milestones: [8, 11]
+  milestones: ['${times:8,${train_scale}}', '${times:11,${train_scale}}']
 trainer:
-  max_epochs: 12
+  max_epochs: ${times:12,${train_scale}}

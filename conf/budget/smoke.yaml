@@ -11,9 +11,9 @@ datamodule:
   eval_points: 16
   val_patches_per_shape: 4
 scheduler:
-  milestones: [1]
+  milestones: ['${times:1,${train_scale}}']
 trainer:
-  max_epochs: 2
+  max_epochs: ${times:2,${train_scale}}
   log_every_n_steps: 1
 figures:
   shapes: []   # seconds: no pictures (tests ask for them)

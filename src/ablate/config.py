@@ -18,6 +18,8 @@ def register_resolvers() -> None:
     # plus: classic baselines fit the query point and its `neighbors` (CGAL's k), so r = k + 1.
     OmegaConf.register_new_resolver("plus", lambda a, b: a + b, replace=True)
     # csv: a list override such as seeds=[0,1,2] becomes the sweep values "0,1,2".
+    # times: a budget's epochs and LR milestones scaled by train_scale (Table 7's 1x, 4x, 16x).
+    OmegaConf.register_new_resolver("times", lambda a, b: a * b, replace=True)
     OmegaConf.register_new_resolver("csv", lambda xs: ",".join(str(x) for x in xs), replace=True)
     # run_id: the identity hash of the whole config, for the run folder's name (ablate/identity.py).
     OmegaConf.register_new_resolver("run_id", _run_id, replace=True)
@@ -145,6 +147,7 @@ def validate(cfg: DictConfig) -> None:
         width = OmegaConf.select(cfg, "backbone.width")
         if isinstance(width, bool) or not isinstance(width, (int, float)) or not width > 0:
             raise ConfigError(f"backbone.width={width!r}: expected a number > 0 (the scale of every hidden layer)")
+        integer(cfg, "train_scale", 1, hint=" (the budget's epochs and LR milestones times this)")
         integer(cfg, "trainer.max_epochs", 1)
         integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
         integer(cfg, "datamodule.patches_per_shape", 1)
