@@ -24,7 +24,7 @@ import torch
 from ablate.classic import estimate_normals
 from ablate.data.clouds import read_cloud
 from ablate.predict import learned_normals
-from ablate.trained import load_run
+from ablate.runs.trained import load_run
 from timing import wall_times
 
 

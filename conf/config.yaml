@@ -73,7 +73,7 @@ trainer:
   check_val_every_n_epoch: 1
   deterministic: false
 
-# One folder per identity (ablate/identity.py): a readable part, set per experiment from the
+# One folder per identity (ablate/runs/identity.py): a readable part, set per experiment from the
 # settings it reads, then the identity hash, so different configs never share a folder and a
 # sweep that meets a finished run skips it.
 run_name: r${points_per_patch}-o${jet_order}-s${seed}

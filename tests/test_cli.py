@@ -29,7 +29,7 @@ def test_bad_jet_order_is_one_line_and_exit_2(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines()[-1] == "error: jet_order=7: the jet order must be 1, 2, 3 or 4"
     assert "Traceback" not in result.stderr
-    assert runs.read_summary(tmp_path)["status"] == "failed"
+    assert runs.read_summary(tmp_path).status == "failed"
 
 
 def test_a_setting_the_run_identity_cannot_read_is_one_line(tmp_path):
@@ -65,7 +65,7 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
     assert result.returncode == 1, result.stderr
     assert [line for line in result.stderr.splitlines() if line.startswith("1 of 2 runs of the sweep did not finish (")]
     # Folder names: the readable part, then the identity hash.
-    statuses = {p.parent.name.rsplit("-", 1)[0]: runs.read_summary(p.parent)["status"] for p in sweep.rglob(runs.SUMMARY)}
+    statuses = {p.parent.name.rsplit("-", 1)[0]: runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY)}
     assert statuses == {"n18-o2": "complete", "n18-o7": "failed"}
 
     report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), module="ablate.report")
@@ -124,5 +124,5 @@ def test_a_table_sweep_with_a_failed_run_says_so_and_exits_1(small_data, tmp_pat
                     f"hydra.sweep.dir={sweep}")
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert "1 of 2 runs of the table did not finish" in result.stderr
-    statuses = sorted(runs.read_summary(p.parent)["status"] for p in sweep.rglob(runs.SUMMARY))
+    statuses = sorted(runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY))
     assert statuses == ["complete", "failed"]  # the other run is not lost

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ablate import runs
-from ablate.checkpoints import LAST
+from ablate.runs.checkpoints import LAST
 from support import REPO, command, commands, run
 from test_faults import checkpoint_epoch, driven, _env
 
@@ -34,8 +34,8 @@ def ddp_run(small_data, tmp_path_factory):
 
 def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run, small_data, tmp_path):
     summary = runs.read_summary(ddp_run)
-    assert summary["status"] == "complete" and summary["settings"]["trainer.devices"] == 2
-    assert summary["machine"]["torch_threads"] >= 1
+    assert summary.status == "complete" and summary.settings["trainer.devices"] == 2
+    assert summary.machine["torch_threads"] >= 1
     metrics = runs.read_metrics(ddp_run, summary)
     single = run(config(small_data), tmp_path / "single")
     reference = runs.read_metrics(tmp_path / "single", single)
@@ -55,8 +55,8 @@ def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run
 
 def test_its_metrics_lie_within_the_seed_spread_of_one_process(ddp_run, small_data, tmp_path):
     """Two processes train on halves of each epoch's batches (twice the batch, half the steps)."""
-    ddp = runs.read_summary(ddp_run)["average"]["rmse"]
-    seeds = [run([*config(small_data), f"seed={s}"], tmp_path / str(s))["average"]["rmse"] for s in range(3)]
+    ddp = runs.read_summary(ddp_run).average["rmse"]
+    seeds = [run([*config(small_data), f"seed={s}"], tmp_path / str(s)).average["rmse"] for s in range(3)]
     spread = max(seeds) - min(seeds)
     assert min(seeds) - spread <= ddp <= max(seeds) + spread, (ddp, seeds)
 
@@ -69,12 +69,12 @@ def test_killed_rank_0_resumes_to_the_uninterrupted_result(ddp_run, small_data, 
     killed = subprocess.run(driven("fsspec.implementations.local:LocalFileOpener.commit", 2, "after", "ablate", *args),
                             cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
     assert killed.returncode == -9, killed.stderr[-3000:]
-    assert checkpoint_epoch(folder / LAST) == 1 and runs.read_summary(folder)["status"] == "running"
+    assert checkpoint_epoch(folder / LAST) == 1 and runs.read_summary(folder).status == "running"
     again = command("ablate", *args)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "resuming" in (folder / "__main__.log").read_text()
-    assert (folder / runs.METRICS).read_bytes() == (ddp_run / runs.METRICS).read_bytes()
-    assert json.loads((folder / runs.SUMMARY).read_text())["config_hash"] == runs.read_summary(ddp_run)["config_hash"]
+    assert (folder / runs.METRICS_CSV).read_bytes() == (ddp_run / runs.METRICS_CSV).read_bytes()
+    assert json.loads((folder / runs.SUMMARY).read_text())["config_hash"] == runs.read_summary(ddp_run).config_hash
 
 
 def test_more_processes_than_batches_is_refused_in_one_line(small_data, tmp_path):

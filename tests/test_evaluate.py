@@ -33,9 +33,9 @@ def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
     assert folder.relative_to(tmp_path / "runs").parts[:3] == ("pcpnet", "smoke", "evaluate")
     summary = runs.read_summary(folder)
     source_summary = runs.read_summary(run_dir)
-    assert summary["status"] == "complete" and summary["source"]["config_hash"] == source_summary["config_hash"]
-    assert len(summary["source"]["checkpoint_sha256"]) == 64
-    assert "0.012" not in summary["splits"] and len(summary["splits"]) == 5
+    assert summary.status == "complete" and summary.source["config_hash"] == source_summary.config_hash
+    assert len(summary.source["checkpoint_sha256"]) == 64
+    assert "0.012" not in summary.splits and len(summary.splits) == 5
     # The same network on the same clouds: the evaluation's normals are the source run's own.
     name = "octahedron_noise_white_1.00e-02"
     np.testing.assert_allclose(np.loadtxt(folder / runs.NORMALS_DIR / f"{name}.normals"),
@@ -48,7 +48,7 @@ def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
     cells = pd.read_csv(tmp_path / "reports" / "table4.csv", keep_default_na=False, na_values=[""])
     ours = cells[(cells["metric"] == "rmse") & (cells["source"] == "ours") & (cells["row"] == "None")].set_index("column")
     assert ours.loc["Full n=3", "n_seeds"] == 1
-    assert ours.loc["Full n=3", "mean"] == pytest.approx(summary["splits"]["None"]["rmse"])
+    assert ours.loc["Full n=3", "mean"] == pytest.approx(summary.splits["None"]["rmse"])
     assert ours.drop("Full n=3")["n_seeds"].eq(0).all()
 
 
@@ -62,8 +62,8 @@ def test_another_methods_results_become_a_column(source, tmp_path):
     assert done.returncode == 0, done.stderr
     (folder,) = [p.parent for p in (tmp_path / "runs").rglob(runs.SUMMARY)]
     assert folder.relative_to(tmp_path / "runs").parts[:3] == ("procedural", "smoke", "external")
-    ours = pd.read_csv(run_dir / runs.METRICS, keep_default_na=False)
-    theirs = pd.read_csv(folder / runs.METRICS, keep_default_na=False)
+    ours = pd.read_csv(run_dir / runs.METRICS_CSV, keep_default_na=False)
+    theirs = pd.read_csv(folder / runs.METRICS_CSV, keep_default_na=False)
     # The same normals scored again (as written, 6 decimals): the same per-shape numbers.
     pd.testing.assert_frame_equal(theirs[["split", "shape", "n_points"]], ours[["split", "shape", "n_points"]])
     np.testing.assert_allclose(theirs["rmse"], ours["rmse"], atol=1e-3)

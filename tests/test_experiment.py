@@ -21,17 +21,17 @@ from support import run
 
 def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path):
     summary = run(["+experiment=jet", "neighbors=18", f"data.root={procedural_root}", "datamodule.eval_points=null"], tmp_path)
-    assert summary["status"] == "complete" and summary["choices"]["fit"] == "jet"
-    assert summary["settings"]["fit.order"] == 2 and summary["settings"]["learned"] is False
-    metrics = pd.read_csv(tmp_path / runs.METRICS, keep_default_na=False)
+    assert summary.status == "complete" and summary.choices["fit"] == "jet"
+    assert summary.settings["fit.order"] == 2 and summary.settings["learned"] is False
+    metrics = pd.read_csv(tmp_path / runs.METRICS_CSV, keep_default_na=False)
     assert list(metrics.columns) == ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
     assert metrics["split"].unique().tolist() == ["None", "0.00125", "0.006", "0.012", "Gradient", "Stripes"]
     assert (metrics["n_points"] == 1000).all()  # every .pidx point of every test shape
-    splits = summary["splits"]
+    splits = summary.splits
     # Noise makes a small-neighbourhood jet worse, monotonically; clean shapes are easy.
     assert splits["None"]["rmse"] < splits["0.00125"]["rmse"] < splits["0.006"]["rmse"] < splits["0.012"]["rmse"]
     assert splits["None"]["rmse"] < 10
-    assert summary["average"]["rmse"] == pytest.approx(np.mean([v["rmse"] for v in splits.values()]))
+    assert summary.average["rmse"] == pytest.approx(np.mean([v["rmse"] for v in splits.values()]))
     # The analytic sphere is smooth: a clean 2-jet is nearly exact there.
     sphere = metrics.set_index("shape").loc["sphere_analytic"]
     assert sphere["rmse"] < 0.5 and sphere["pgp5"] == 1.0
@@ -44,25 +44,25 @@ def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path)
 @pytest.mark.parametrize("experiment", ["baseline", "update", "topk", "full", "deepfit_release"])
 def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
     summary = run([f"+experiment={experiment}", "budget=smoke", *small_data], tmp_path)
-    assert summary["status"] == "complete" and summary["budget"] == "smoke"
-    assert summary["choices"]["update"] == ("pointwise" if experiment in ("update", "full") else "none")
-    assert summary["choices"]["selection"] == ("topk" if experiment in ("topk", "full") else "none")
+    assert summary.status == "complete" and summary.budget == "smoke"
+    assert summary.choices["update"] == ("pointwise" if experiment in ("update", "full") else "none")
+    assert summary.choices["selection"] == ("topk" if experiment in ("topk", "full") else "none")
     # The settings a report selects by: the identity inputs as dotted keys, without the seed.
-    assert summary["settings"]["datamodule.points_per_patch"] == 256
-    assert ("selection.k" in summary["settings"]) == (experiment in ("topk", "full"))
-    assert "seed" not in summary["settings"] and "data.name" not in summary["settings"]
+    assert summary.settings["datamodule.points_per_patch"] == 256
+    assert ("selection.k" in summary.settings) == (experiment in ("topk", "full"))
+    assert "seed" not in summary.settings and "data.name" not in summary.settings
     assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
     assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
-    assert np.isfinite(summary["average"]["rmse"])
-    assert json.loads((tmp_path / runs.SUMMARY).read_text())["config_hash"] == summary["config_hash"]
+    assert np.isfinite(summary.average["rmse"])
+    assert json.loads((tmp_path / runs.SUMMARY).read_text())["config_hash"] == summary.config_hash
 
 
 def test_bf16_mixed_precision_trains_and_predicts(small_data, tmp_path):
     """+trainer.precision=bf16-mixed on the CPU: the fused BatchNorm + max-pool keeps its running
     statistics in float32, and the normals written are unit float32 vectors."""
     summary = run(["+experiment=full", "budget=smoke", "+trainer.precision=bf16-mixed", *small_data], tmp_path)
-    assert summary["status"] == "complete" and summary["settings"]["trainer.precision"] == "bf16-mixed"
-    assert 0 < summary["average"]["rmse"] < 45
+    assert summary.status == "complete" and summary.settings["trainer.precision"] == "bf16-mixed"
+    assert 0 < summary.average["rmse"] < 45
     normals = np.loadtxt(next((tmp_path / runs.NORMALS_DIR).glob("*.normals")))
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
 
@@ -70,7 +70,7 @@ def test_bf16_mixed_precision_trains_and_predicts(small_data, tmp_path):
 def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_path, monkeypatch):
     overrides = ["budget=smoke", *small_data]
     first = run(overrides, tmp_path)
-    first_metrics = (tmp_path / runs.METRICS).read_bytes()
+    first_metrics = (tmp_path / runs.METRICS_CSV).read_bytes()
     first_logs = {p.name for p in (tmp_path / "tensorboard").glob("events.out.tfevents.*")}
     assert run(overrides, tmp_path) is None  # complete: skipped
     seen = {}
@@ -83,8 +83,8 @@ def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_p
     monkeypatch.setattr(L.Trainer, "fit", recording_fit)
     again = run([*overrides, "force=true"], tmp_path)
     assert seen["ckpt_path"] is None  # not resumed from the finished checkpoint: trained again
-    assert again["config_hash"] == first["config_hash"] and again["started"] >= first["started"]
-    assert (tmp_path / runs.METRICS).read_bytes() == first_metrics  # the same seed trains the same network
+    assert again.config_hash == first.config_hash and again.started >= first.started
+    assert (tmp_path / runs.METRICS_CSV).read_bytes() == first_metrics  # the same seed trains the same network
     logs = {p.name for p in (tmp_path / "tensorboard").glob("events.out.tfevents.*")}
     assert logs and not logs & first_logs  # the old logs went with it
 
@@ -97,10 +97,10 @@ def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
     # ... but another neighbourhood is not: refused, and the complete run is left as it was.
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
     for extra in ([], ["force=true"]):
-        with pytest.raises(RunFolderError, match=rf"holds another configuration's run \(config {first['config_hash']}"):
+        with pytest.raises(RunFolderError, match=rf"holds another configuration's run \(config {first.config_hash}"):
             run([*base, "neighbors=30", *extra], tmp_path)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
-    assert runs.is_complete(tmp_path, first["config_hash"])
+    assert runs.is_complete(tmp_path, first.config_hash)
 
 
 @pytest.mark.parametrize(
@@ -129,7 +129,7 @@ def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):
     with pytest.raises(ConfigError, match=re.escape(message)):
         run(overrides, tmp_path)
     summary = runs.read_summary(tmp_path)  # recorded as failed, so a sweep's report lists it
-    assert summary["status"] == "failed" and message in summary["error"]
+    assert summary.status == "failed" and message in summary.error
     written = {p.name for p in tmp_path.iterdir() if not p.name.startswith(".")}
     assert {runs.ERROR, runs.SUMMARY} <= written <= {runs.ERROR, runs.SUMMARY, "resolved_config.yaml"}
 
@@ -142,7 +142,7 @@ def test_bad_driving_settings_are_refused_even_for_a_complete_run(override, mess
     """Keys outside the identity (where patches are made, worker processes) are checked before
     a complete run is skipped: a bad value is refused, not quietly accepted."""
     config = ["+experiment=pca", "neighbors=8", "budget=smoke", *small_data]
-    assert run(config, tmp_path)["status"] == "complete"
+    assert run(config, tmp_path).status == "complete"
     with pytest.raises(ConfigError, match=re.escape(message)):
         run([*config, override], tmp_path)
 
@@ -160,8 +160,8 @@ def test_same_seed_gives_the_same_run_within_one_process(small_data, tmp_path):
     first = run(cfg, tmp_path / "a")
     run([*cfg, "seed=1"], tmp_path / "other")
     again = run(cfg, tmp_path / "b")
-    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "a" / runs.METRICS), pd.read_csv(tmp_path / "b" / runs.METRICS))
-    assert first["average"] == again["average"]
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "a" / runs.METRICS_CSV), pd.read_csv(tmp_path / "b" / runs.METRICS_CSV))
+    assert first.average == again.average
 
 
 def test_a_training_that_takes_no_step_is_refused(small_data, tmp_path):
@@ -170,10 +170,10 @@ def test_a_training_that_takes_no_step_is_refused(small_data, tmp_path):
             "the training set yields no full batch: 24 training clouds x datamodule.patches_per_shape=1 patches "
             "< datamodule.batch_size=32")):
         run(["budget=smoke", "datamodule.patches_per_shape=1", "datamodule.batch_size=32", *small_data], tmp_path / "a")
-    assert runs.read_summary(tmp_path / "a")["status"] == "failed"
+    assert runs.read_summary(tmp_path / "a").status == "failed"
     with pytest.raises(RuntimeError, match="training took no optimizer step"):
         run(["budget=smoke", "+trainer.limit_train_batches=0", *small_data], tmp_path / "b")
-    assert runs.read_summary(tmp_path / "b")["status"] == "failed"
+    assert runs.read_summary(tmp_path / "b").status == "failed"
 
 
 def test_a_hostile_shape_list_is_refused_and_nothing_is_written_outside(small_data, tmp_path):
@@ -205,4 +205,4 @@ def test_checkpoints_inside_long_epochs_when_asked(small_data, tmp_path, monkeyp
 def test_a_diverging_training_stops_with_a_clear_error(tiny_data, tmp_path):
     with pytest.raises(FloatingPointError, match=r"the training loss is nan at epoch \d+, step \d+: the training diverged"):
         run(["budget=smoke", "optimizer.lr=1e30", *tiny_data], tmp_path)
-    assert runs.read_summary(tmp_path)["status"] == "failed"
+    assert runs.read_summary(tmp_path).status == "failed"

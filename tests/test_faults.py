@@ -23,7 +23,7 @@ import pytest
 import torch
 
 from ablate import runs
-from ablate.checkpoints import LAST
+from ablate.runs.checkpoints import LAST
 from ablate.data.benchmark import MARKER
 from support import REPO, build_procedural, run
 
@@ -125,8 +125,8 @@ def test_training_killed_in_epoch_2_resumes_to_the_same_result(tiny_data, tmp_pa
     assert refusal.startswith(f"error: {folder} is in use by pid {first.pid} on {os.uname().nodename} since ")
     assert refusal.endswith(": wait for it to finish, or give this run another folder (hydra.run.dir=...)")
     killed_in = checkpoint_epoch(folder / LAST)
-    assert runs.read_summary(folder)["status"] == "running" and 1 <= killed_in <= 6  # of epochs 0..7: mid-training
-    assert not (folder / runs.METRICS).exists()
+    assert runs.read_summary(folder).status == "running" and 1 <= killed_in <= 6  # of epochs 0..7: mid-training
+    assert not (folder / runs.METRICS_CSV).exists()
 
     again = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
     assert again.returncode == 0, again.stderr[-2000:]
@@ -136,8 +136,8 @@ def test_training_killed_in_epoch_2_resumes_to_the_same_result(tiny_data, tmp_pa
     assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == ["last.ckpt"]
 
     reference = run(config, tmp_path / "uninterrupted")
-    assert runs.read_summary(folder)["config_hash"] == reference["config_hash"]
-    assert (folder / runs.METRICS).read_bytes() == (tmp_path / "uninterrupted" / runs.METRICS).read_bytes()
+    assert runs.read_summary(folder).config_hash == reference.config_hash
+    assert (folder / runs.METRICS_CSV).read_bytes() == (tmp_path / "uninterrupted" / runs.METRICS_CSV).read_bytes()
 
 
 def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_path):
@@ -166,25 +166,25 @@ def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_pa
         run(config, damaged)
     assert runs.read_summary(damaged) == runs.read_summary(folder)  # refused before writing anything
 
-    assert run(config, folder)["status"] == "complete"
-    assert run([*config, "force=true"], corrupt)["status"] == "complete"  # trained from scratch
-    assert (folder / runs.METRICS).read_bytes() == (corrupt / runs.METRICS).read_bytes()
+    assert run(config, folder).status == "complete"
+    assert run([*config, "force=true"], corrupt).status == "complete"  # trained from scratch
+    assert (folder / runs.METRICS_CSV).read_bytes() == (corrupt / runs.METRICS_CSV).read_bytes()
 
 
 @pytest.mark.parametrize(("target", "count", "when"), [
-    ("ablate.experiment:write_normals", 1, "before"),  # predicted, nothing written
-    ("ablate.experiment:write_table", 7, "after"),  # some normals files written
-    ("ablate.runs:RunFolder.write_metrics", 1, "after"),  # metrics.csv written, summary not yet complete
+    ("ablate.runs.lifecycle:RunLifecycle.write_normals", 1, "before"),  # predicted, nothing written
+    ("ablate.data.pcpnet:write_table", 7, "after"),  # some normals files written
+    ("ablate.runs.folder:RunFolder.write_metrics", 1, "after"),  # metrics.csv written, summary not yet complete
 ])
 def test_prediction_killed_at_any_point_reruns_to_the_same_result(tiny_data, tmp_path, target, count, when):
     config = ["+experiment=jet", "neighbors=18", "budget=smoke", *tiny_data]
     folder = tmp_path / "run"
     killed_at(target, count, when, *config, f"hydra.run.dir={folder}")
-    assert runs.read_summary(folder)["status"] == "running"
-    assert not runs.is_complete(folder, runs.read_summary(folder)["config_hash"])
-    assert run(config, folder)["status"] == "complete"
+    assert runs.read_summary(folder).status == "running"
+    assert not runs.is_complete(folder, runs.read_summary(folder).config_hash)
+    assert run(config, folder).status == "complete"
     run(config, tmp_path / "reference")
-    for name in (runs.METRICS, "normals/sphere_analytic.normals"):
+    for name in (runs.METRICS_CSV, "normals/sphere_analytic.normals"):
         assert (folder / name).read_bytes() == (tmp_path / "reference" / name).read_bytes()
 
 
@@ -206,22 +206,22 @@ def test_a_sweep_killed_after_its_first_run_finishes_on_the_rerun(tiny_data, tmp
     sweep = tmp_path / "runs"
     args = ["-m", "+experiment=jet", "neighbors=18,24,30", "budget=smoke", *tiny_data, f"hydra.sweep.dir={sweep}"]
     killed_at("ablate.experiment:run_experiment", 2, "before", *args)
-    done = {p.parent: p.parent.joinpath(runs.METRICS).stat().st_mtime_ns for p in sweep.rglob(runs.SUMMARY)}
+    done = {p.parent: p.parent.joinpath(runs.METRICS_CSV).stat().st_mtime_ns for p in sweep.rglob(runs.SUMMARY)}
     assert len(done) == 1
     again = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
     assert again.returncode == 0, again.stderr[-2000:]
     summaries = {p.parent: runs.read_summary(p.parent) for p in sweep.rglob(runs.SUMMARY)}
-    assert len(summaries) == 3 and all(s["status"] == "complete" for s in summaries.values())
+    assert len(summaries) == 3 and all(s.status == "complete" for s in summaries.values())
     (first, mtime), = done.items()
-    assert first.joinpath(runs.METRICS).stat().st_mtime_ns == mtime  # skipped, not run again
+    assert first.joinpath(runs.METRICS_CSV).stat().st_mtime_ns == mtime  # skipped, not run again
 
 
 def test_a_truncated_result_is_evaluated_again_on_the_rerun(small_data, tmp_path):
     config = ["+experiment=pca", "budget=smoke", *small_data]
     summary = run(config, tmp_path)
-    metrics = tmp_path / runs.METRICS
+    metrics = tmp_path / runs.METRICS_CSV
     good = metrics.read_bytes()
     metrics.write_bytes(good[:300])
-    assert run(config, tmp_path)["config_hash"] == summary["config_hash"]  # not skipped: evaluated again
+    assert run(config, tmp_path).config_hash == summary.config_hash  # not skipped: evaluated again
     assert metrics.read_bytes() == good
     assert run(config, tmp_path) is None  # complete again: skipped

@@ -36,7 +36,7 @@ def test_run_writes_error_maps_patch_views_and_tensorboard_images(pictured):
     vertex = PlyData.read(str(run_dir / "figures" / "octahedron_errors.ply"))["vertex"]
     index = np.loadtxt(run_dir / runs.NORMALS_DIR / "octahedron.pidx", dtype=np.int64)
     assert len(vertex) == len(index) and {"red", "green", "blue", "error"} <= set(vertex.data.dtype.names)
-    metrics = np.genfromtxt(run_dir / runs.METRICS, delimiter=",", names=True, dtype=None, encoding=None)
+    metrics = np.genfromtxt(run_dir / runs.METRICS_CSV, delimiter=",", names=True, dtype=None, encoding=None)
     rmse = float(metrics["rmse"][metrics["shape"] == "octahedron"][0])
     assert np.sqrt(np.mean(vertex["error"] ** 2)) == pytest.approx(rmse, abs=1e-3)  # the errors the metrics hold
     images = EventAccumulator(str(run_dir / "tensorboard"), size_guidance={"images": 0}).Reload().Tags()["images"]

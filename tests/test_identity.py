@@ -1,11 +1,11 @@
-"""A run's identity (ablate/identity.py): what changes a result changes the hash, nothing else does."""
+"""A run's identity (ablate/runs/identity.py): what changes a result changes the hash, nothing else does."""
 
 from __future__ import annotations
 
 import pytest
 from omegaconf import OmegaConf
 
-from ablate.identity import identity_hash, identity_inputs, run_id
+from ablate.runs.identity import identity_hash, identity_inputs, run_id
 from support import compose_run, compose_with_hydra
 
 

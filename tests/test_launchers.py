@@ -31,7 +31,7 @@ def test_launchers_give_the_basic_launchers_results(tiny_data, tmp_path):
         result = command("ablate", "-m", "+table=two", f"hydra.searchpath=[file://{tmp_path / 'conf'}]", "budget=smoke",
                          *tiny_data, f"hydra/launcher={launcher}", f"hydra.sweep.dir={sweep}")
         assert result.returncode == 0, result.stderr[-2000:]
-        metrics[launcher] = {p.parent.relative_to(sweep): p.read_bytes() for p in sweep.rglob(runs.METRICS)}
+        metrics[launcher] = {p.parent.relative_to(sweep): p.read_bytes() for p in sweep.rglob(runs.METRICS_CSV)}
         assert len(metrics[launcher]) == 2
     # joblib's workers start with OMP_NUM_THREADS = 1; each run sets its own thread count (`threads`).
     assert metrics["parallel"] == metrics["basic"] and metrics["local"] == metrics["basic"]
@@ -57,7 +57,7 @@ def test_two_sweeps_on_the_same_runs_at_once_stay_correct(tiny_data, tmp_path):
     assert all(p.returncode == 0 or "did not finish" in log for p, log in zip(both, logs)), logs
     again = command("ablate", *args[2:], f"hydra.sweep.dir={shared}")
     assert again.returncode == 0, again.stderr[-2000:]
-    expected = {p.parent.relative_to(tmp_path / "alone"): p.read_bytes() for p in (tmp_path / "alone").rglob(runs.METRICS)}
-    got = {p.parent.relative_to(shared): p.read_bytes() for p in shared.rglob(runs.METRICS)}
+    expected = {p.parent.relative_to(tmp_path / "alone"): p.read_bytes() for p in (tmp_path / "alone").rglob(runs.METRICS_CSV)}
+    got = {p.parent.relative_to(shared): p.read_bytes() for p in shared.rglob(runs.METRICS_CSV)}
     assert got == expected
-    assert all(runs.read_summary(shared / d)["status"] == "complete" for d in got)
+    assert all(runs.read_summary(shared / d).status == "complete" for d in got)

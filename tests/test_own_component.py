@@ -71,9 +71,9 @@ def test_own_weighting_head_reaches_its_own_table(tiny_data, tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     summaries = [runs.read_summary(p.parent) for p in sweep.rglob(runs.SUMMARY)]
     # DeepFit x 2 seeds, softmax x 2 seeds, PCA once; "DeepFit k=50" is DeepFit's run.
-    assert sorted((s["choices"]["weighting"], s["seed"]) for s in summaries) == [
+    assert sorted((s.choices["weighting"], s.seed) for s in summaries) == [
         ("deepfit", 0), ("deepfit", 1), ("softmax", 0), ("softmax", 1), ("uniform", 0)]
-    assert all(s["status"] == "complete" for s in summaries)
+    assert all(s.status == "complete" for s in summaries)
     assert "launched once" in result.stdout + result.stderr
 
     out = tmp_path / "reports"

@@ -47,7 +47,7 @@ def test_a_failing_chunk_stops_the_threads_and_gives_torch_its_threads_back(trai
     """An error in one worker thread ends the prediction with that error, the queued chunks are
     not run, and torch's thread count is what it was (the workers run torch on one thread)."""
     from ablate.predict import learned_normals
-    from ablate.trained import load_run
+    from ablate.runs.trained import load_run
 
     run_dir, root = trained
     points = np.loadtxt(f"{root}/octahedron.xyz")

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from ablate import runs
-from ablate.atomic import atomic_write_text
+from ablate.runs.atomic import atomic_write_text
 
 
 def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
@@ -19,7 +19,7 @@ def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
     def broken_replace(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(os, "replace", broken_replace)  # used by ablate.atomic
+    monkeypatch.setattr(os, "replace", broken_replace)  # used by ablate.runs.atomic
     with pytest.raises(OSError):
         runs.atomic_write_json(target, {"status": "half"})
     assert runs.read_json(target) == {"status": "complete"}
@@ -27,10 +27,12 @@ def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
 
 
 def test_written_files_honour_the_umask(tmp_path):
-    # A fresh interpreter, so the umask ablate.atomic reads at import is the one set here.
-    code = f"import os; os.umask(0o022); from ablate.atomic import atomic_write_text; atomic_write_text(__import__('pathlib').Path({str(tmp_path / 'f')!r}), 'x')"
-    subprocess.run([sys.executable, "-c", code], check=True)
-    assert (tmp_path / "f").stat().st_mode & 0o777 == 0o644
+    # A fresh interpreter; the umask is set after the import: the writer reads it when it writes.
+    code = ("import os, pathlib; from ablate.runs.atomic import atomic_write_text; os.umask({mask});"
+            f"atomic_write_text(pathlib.Path({str(tmp_path)!r}) / 'f{{mask}}', 'x'); assert os.umask(0) == {{mask}}")
+    for mask, mode in ((0o022, 0o644), (0o077, 0o600)):
+        subprocess.run([sys.executable, "-c", code.format(mask=mask)], check=True)
+        assert (tmp_path / f"f{mask}").stat().st_mode & 0o777 == mode
 
 
 def complete_run(run_dir, identity="abc"):
@@ -40,17 +42,17 @@ def complete_run(run_dir, identity="abc"):
     folder = runs.RunFolder(run_dir)
     run_dir.mkdir(exist_ok=True)
     metrics = folder.write_metrics(per_shape)
-    folder.write_summary({"status": "complete", "config_hash": identity, "metrics": metrics})
+    folder.write_summary(runs.Summary(status="complete", config_hash=identity, identity={}, settings={}, metrics=metrics))
 
 
 def test_is_complete_needs_status_identity_and_the_metrics_as_written(tmp_path):
     assert not runs.is_complete(tmp_path, "abc")
-    runs.atomic_write_json(tmp_path / runs.SUMMARY, {"status": "running", "config_hash": "abc"})
+    runs.write_summary(tmp_path, runs.Summary(status="running", config_hash="abc", identity={}, settings={}))
     assert not runs.is_complete(tmp_path, "abc")
     complete_run(tmp_path)
     assert runs.is_complete(tmp_path, "abc")
     assert not runs.is_complete(tmp_path, "other")
-    metrics = tmp_path / runs.METRICS
+    metrics = tmp_path / runs.METRICS_CSV
     data = metrics.read_bytes()
     metrics.write_bytes(data[: len(data) - 12])  # truncated: still parses, one row short
     assert not runs.is_complete(tmp_path, "abc")
@@ -100,16 +102,16 @@ def test_claim_refuses_another_config_and_an_unreadable_summary(tmp_path):
         atomic_write_text(tmp_path / runs.SUMMARY, "{")
         with pytest.raises(runs.RunFolderError, match=r"summary.json: unreadable"):
             folder.claim("abc", force=False)
-    assert (tmp_path / runs.METRICS).exists()  # nothing was removed by the refusals
+    assert (tmp_path / runs.METRICS_CSV).exists()  # nothing was removed by the refusals
 
 
 @pytest.mark.parametrize("error, status", [(KeyboardInterrupt(), "interrupted"), (SystemExit(1), "interrupted"),
                                            (ValueError("bad"), "failed")])
 def test_ctrl_c_is_recorded_as_interrupted_not_failed(tmp_path, error, status):
     with runs.RunFolder(tmp_path) as folder:
-        folder.record_failure({"config_hash": "abc", "status": "running"}, error)
+        folder.record_failure(runs.Summary(status="running", config_hash="abc", identity={}, settings={}), error)
     summary = runs.read_summary(tmp_path)
-    assert summary["status"] == status
+    assert summary.status == status
     assert (tmp_path / runs.ERROR).exists() == (status == "failed")
     with runs.RunFolder(tmp_path) as folder:
         assert folder.claim("abc", force=False) == "resume"  # the same command picks it up again

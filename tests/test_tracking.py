@@ -22,18 +22,18 @@ def test_tensorboard_and_csv_get_settings_and_final_metrics(tiny_data, tmp_path)
     # TensorBoard's HParams view: a session with the settings, and the final metrics as scalars.
     events = EventAccumulator(str(tmp_path / "tensorboard")).Reload()
     assert "_hparams_/session_start_info" in events.summary_metadata
-    assert events.Scalars("test/rmse")[-1].value == pytest.approx(summary["average"]["rmse"])
+    assert events.Scalars("test/rmse")[-1].value == pytest.approx(summary.average["rmse"])
     csv = pd.read_csv(tmp_path / "csv" / "metrics.csv")
-    assert csv["test/rmse"].dropna().iloc[-1] == pytest.approx(summary["average"]["rmse"])
+    assert csv["test/rmse"].dropna().iloc[-1] == pytest.approx(summary.average["rmse"])
     assert yaml.safe_load((tmp_path / "csv" / "hparams.yaml").read_text())["choice/weighting"] == "deepfit"
     # The logger is not part of the run: the same identity with or without it.
-    assert summary["config_hash"] == run(["+experiment=topk", "k=20", "budget=smoke", *tiny_data], tmp_path / "other")["config_hash"]
+    assert summary.config_hash == run(["+experiment=topk", "k=20", "budget=smoke", *tiny_data], tmp_path / "other").config_hash
 
 
 def test_no_logger(tiny_data, tmp_path):
     # A learned run: its learning-rate monitor (callbacks=default) is dropped, not a failure.
     summary = run(["budget=smoke", *tiny_data, "logger=none"], tmp_path)
-    assert summary["status"] == "complete" and not (tmp_path / "tensorboard").exists()
+    assert summary.status == "complete" and not (tmp_path / "tensorboard").exists()
 
 
 def test_a_callback_that_is_not_one_is_one_line(tiny_data, tmp_path):
@@ -71,5 +71,5 @@ def test_main_returns_the_average_rmse_for_a_sweeper_to_minimise(tiny_data, tmp_
     with open_dict(cfg):
         del cfg["hydra"]
     value = main.__wrapped__(cfg)  # the task function under @hydra.main
-    assert value == pytest.approx(runs.read_summary(tmp_path)["average"]["rmse"])
+    assert value == pytest.approx(runs.read_summary(tmp_path).average["rmse"])
     assert main.__wrapped__(cfg) == value  # complete, skipped: the same value

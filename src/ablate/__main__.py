@@ -68,7 +68,7 @@ def main(cfg: DictConfig) -> float:
     if rank_zero_only.rank != 0:
         return float("nan")  # another process of a multi-device run: rank 0 reports its result
     summary = summary or runs.read_summary(run_dir)  # None: it was complete already
-    return float(summary["average"]["rmse"])
+    return float(summary.average["rmse"])
 
 
 def cli() -> None:

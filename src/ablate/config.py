@@ -21,12 +21,12 @@ def register_resolvers() -> None:
     # times: a budget's epochs and LR milestones scaled by train_scale (Table 7's 1x, 4x, 16x).
     OmegaConf.register_new_resolver("times", lambda a, b: a * b, replace=True)
     OmegaConf.register_new_resolver("csv", lambda xs: ",".join(str(x) for x in xs), replace=True)
-    # run_id: the identity hash of the whole config, for the run folder's name (ablate/identity.py).
+    # run_id: the identity hash of the whole config, for the run folder's name (ablate/runs/identity.py).
     OmegaConf.register_new_resolver("run_id", _run_id, replace=True)
 
 
 def _run_id(*, _root_: DictConfig) -> str:
-    from ablate.identity import run_id  # identity reads ConfigError from here
+    from ablate.runs.identity import run_id  # identity reads ConfigError from here
 
     try:
         return run_id(_root_)

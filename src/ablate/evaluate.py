@@ -16,7 +16,6 @@ it), scored the same way; a table column ``{label: ..., external: NAME}`` shows 
 from __future__ import annotations
 
 import hashlib
-import logging
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,11 +26,12 @@ import lightning as L
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.config import CONF_DIR, ConfigError, integer, register_resolvers
+from ablate.config import CONF_DIR, ConfigError, boolean, integer, register_resolvers
+from ablate.runs.identity import data_inputs, evaluation_inputs, external_inputs, identity_hash
+from ablate.runs.schema import Summary
 from ablate.console import quiet_console
 
 register_resolvers()
-log = logging.getLogger("ablate.evaluate")
 
 
 @dataclass
@@ -51,31 +51,24 @@ def _eval_points(cfg: DictConfig) -> int | None:
     return None if cfg.eval_points is None else integer(cfg, "eval_points", 1, hint=", or null (every .pidx point)")
 
 
-def _data(cfg: DictConfig) -> dict:
-    return {k: v for k, v in OmegaConf.to_container(cfg.data, resolve=True).items() if k != "progress"}
-
-
 def trained_source(cfg: DictConfig) -> Source:
-    from ablate import runs
-    from ablate.experiment import gather_predictions, predict_all
-    from ablate.trained import load_run
+    from ablate.lit import gather_predictions, predict_all
+    from ablate.runs.trained import load_run
 
     trained = load_run(cfg.run)
-    summary = runs.read_summary(trained.run_dir)
-    identity = {**summary["identity"], "data": _data(cfg),
-                "datamodule": {**summary["identity"]["datamodule"], "eval_points": _eval_points(cfg)},
-                "evaluated_checkpoint": trained.checkpoint_sha256 or None}
+    summary = trained.summary
+    identity = evaluation_inputs(summary.identity, data_inputs(cfg.data), _eval_points(cfg), trained.checkpoint_sha256)
 
     def predict(datamodule):
         trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_model_summary=False,
                             enable_progress_bar=sys.stderr.isatty(), accelerator="cpu", devices=1)
         return gather_predictions(predict_all(trainer, trained.module, datamodule), datamodule)
 
-    fields = {"experiment": summary.get("experiment"), "seed": summary.get("seed"), "budget": summary.get("budget"),
-              "choices": summary.get("choices"),
+    fields = {"experiment": summary.experiment, "seed": summary.seed, "budget": summary.budget,
+              "choices": summary.choices,
               "source": {"run_dir": str(trained.run_dir), "config_hash": trained.identity,
-                         "checkpoint_sha256": trained.checkpoint_sha256 or None, "data": summary.get("data")}}
-    return Source(identity, fields, Path(str(summary.get("budget"))) / "evaluate" / trained.run_dir.name,
+                         "checkpoint_sha256": trained.checkpoint_sha256 or None, "data": summary.data}}
+    return Source(identity, fields, Path(str(summary.budget)) / "evaluate" / trained.run_dir.name,
                   trained.points_per_patch, int(trained.cfg.datamodule.batch_size), predict)
 
 
@@ -116,58 +109,36 @@ def external_source(cfg: DictConfig) -> Source:
     digest = hashlib.sha256()
     for path in sorted([*directory.glob("*.normals"), *directory.glob("*.pidx")]):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    identity = {"learned": False, "external": cfg.label, "normals_sha256": digest.hexdigest(), "data": _data(cfg),
-                "datamodule": {"eval_points": _eval_points(cfg)}}
+    identity = external_inputs(cfg.label, digest.hexdigest(), data_inputs(cfg.data), _eval_points(cfg))
     fields = {"experiment": "external", "seed": None, "budget": cfg.budget_name, "choices": {"external": cfg.label},
               "source": {"normals_dir": str(directory), "label": cfg.label}}
     return Source(identity, fields, Path(cfg.budget_name) / "external" / cfg.label, 1, 64, read)
 
 
-def evaluate(cfg: DictConfig) -> dict | None:
+def evaluate(cfg: DictConfig) -> Summary | None:
     """Evaluate the source into its folder; its summary, or None if it was complete."""
-    from ablate import runs
-    from ablate.data.benchmark import ensure_benchmark
+    from ablate.data.benchmark import benchmark_record, ensure_benchmark
     from ablate.data.datamodule import PatchDataModule
-    from ablate.evaluation import evaluate_shapes, summarize
-    from ablate.experiment import benchmark_identity, write_normals
-    from ablate.identity import flat_settings, identity_hash
+    from ablate.evaluation import evaluate_shapes
+    from ablate.runs.lifecycle import RunLifecycle
 
     if (cfg.run is None) == (cfg.normals_dir is None):
         raise ConfigError("give run=RUN_DIR (a trained run) or normals_dir=DIR label=NAME budget_name=NAME (another method's results)")
     source = trained_source(cfg) if cfg.run is not None else external_source(cfg)
-    config_hash = identity_hash(source.identity)
-    run_dir = Path(cfg.runs_dir) / cfg.data.name / f"{source.folder}-{config_hash}"
-    with runs.RunFolder(run_dir) as folder:
-        if folder.claim(config_hash, force=bool(cfg.force)) == "complete":
-            log.info("%s is complete (config %s); pass force=true to evaluate again", run_dir, config_hash)
+    run_dir = Path(cfg.runs_dir) / cfg.data.name / f"{source.folder}-{identity_hash(source.identity)}"
+    with RunLifecycle(run_dir, source.identity, force=boolean(cfg, "force", default=False)) as run:
+        if run.skipped:
             return None
-        summary = {"status": "running", "error": None, **source.fields, "config_hash": config_hash,
-                   "git_commit": runs.git_commit(Path(__file__).parent), "started": runs.now(), "finished": None,
-                   "machine": runs.machine(), "data": {"name": cfg.data.name}, "identity": source.identity,
-                   "settings": flat_settings(source.identity)}
-        folder.write_summary(summary)
-        try:
-            root = ensure_benchmark(cfg.data) if cfg.data.kind != "pcpnet" else Path(cfg.data.root)
-            summary["data"] = benchmark_identity(cfg, root)
-            eval_points = _eval_points(cfg)
-            datamodule = PatchDataModule(root, points_per_patch=source.points_per_patch, patches_per_shape=1,
-                                         batch_size=source.batch_size, eval_points=eval_points)
-            datamodule.setup("predict")
-            datamodule.check_sizes("the model's patch size r", "eval_points")
-            predicted = source.predict(datamodule)
-            truth = {n: datamodule.cloud(n).normals[datamodule.eval_indices(n)] for n in datamodule.test_names}
-            per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
-            write_normals(run_dir, predicted, datamodule)
-            summary["metrics"] = folder.write_metrics(per_shape)
-            values = summarize(per_shape)
-            summary.update(status="complete", finished=runs.now(),
-                           splits={k: v for k, v in values.items() if k != "Average"}, average=values["Average"])
-            folder.write_summary(summary)
-        except BaseException as error:
-            folder.record_failure(summary, error)
-            raise
-    log.info("Average RMSE %.2f deg over %s -> %s", values["Average"]["rmse"], ", ".join(datamodule.splits), run_dir)
-    return summary
+        summary = run.start({**source.fields, "data": {"name": cfg.data.name}})
+        root = ensure_benchmark(cfg.data) if cfg.data.kind != "pcpnet" else Path(cfg.data.root)
+        summary.data = benchmark_record(cfg.data.name, root)
+        datamodule = PatchDataModule(root, points_per_patch=source.points_per_patch, patches_per_shape=1,
+                                     batch_size=source.batch_size, eval_points=_eval_points(cfg))
+        datamodule.setup("predict")
+        datamodule.check_sizes("the model's patch size r", "eval_points")
+        predicted = source.predict(datamodule)
+        truth = {n: datamodule.cloud(n).normals[datamodule.eval_indices(n)] for n in datamodule.test_names}
+        return run.finish(evaluate_shapes(predicted, truth, datamodule.splits), predicted, datamodule)
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")

@@ -1,5 +1,5 @@
 """The PCPNet protocol's evaluation: unoriented angle errors, per-shape RMSE / PGP,
-per-split means and the Average row (see ../shared/paper/NOTES.md)."""
+per-split means and the Average row (PCPNet's evaluate.py; the paper's Sec. V-A)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ import pandas as pd
 
 PGP_THRESHOLDS = (5.0, 10.0)
 METRICS = ("rmse", "pgp5", "pgp10")
+# The columns of a per-shape results frame (and of a run's metrics.csv).
+SHAPE_COLUMNS = ("split", "shape", *METRICS, "n_points")
 
 
 def angle_errors(predicted: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -57,7 +59,7 @@ def evaluate_shapes(
             if p.shape != t.shape:
                 raise ValueError(f"shape {name!r}: predicted {p.shape} but ground truth {t.shape}")
             rows.append({"split": split, "shape": name, **shape_metrics(angle_errors(p, t))})
-    return pd.DataFrame(rows, columns=["split", "shape", "rmse", "pgp5", "pgp10", "n_points"])
+    return pd.DataFrame(rows, columns=list(SHAPE_COLUMNS))
 
 
 def summarize(per_shape: pd.DataFrame) -> dict[str, dict[str, float]]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import logging
 import os
 import sys
@@ -17,23 +16,22 @@ from lightning.pytorch.callbacks import Callback, LearningRateMonitor
 from lightning.pytorch.loggers import TensorBoardLogger
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
-from tqdm import tqdm
 
-from ablate import runs
-from ablate.atomic import atomic_write_text
-from ablate.checkpoints import checkpoint_callbacks, resume_point
-from ablate.config import ConfigError, integer, validate, validate_driving
-from ablate.data.benchmark import ensure_benchmark
-from ablate.data.pcpnet import write_table
-from ablate.evaluation import evaluate_shapes, summarize
-from ablate.identity import flat_settings, identity_hash, identity_inputs, selected_choices
-from ablate.lit import NormalEstimationModule
+from ablate.config import ConfigError, boolean, integer, validate, validate_driving
+from ablate.data.benchmark import benchmark_record, ensure_benchmark
+from ablate.evaluation import evaluate_shapes
+from ablate.lit import NormalEstimationModule, gather_predictions, predict_all
+from ablate.runs.atomic import atomic_write_text
+from ablate.runs.checkpoints import checkpoint_callbacks, resume_point
+from ablate.runs.identity import identity_hash, identity_inputs, selected_choices
+from ablate.runs.lifecycle import RunLifecycle
+from ablate.runs.schema import RESOLVED_CONFIG, Summary
 
 log = logging.getLogger(__name__)
 
 
 def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
-                   launch_files: Mapping[str, str] | None = None) -> dict | None:
+                   launch_files: Mapping[str, str] | None = None) -> Summary | None:
     """Runs `cfg` into `run_dir`; returns its summary, or None if it was already complete.
 
     choices: the config group choices (Hydra's ``runtime.choices``), recorded in the summary;
@@ -43,53 +41,56 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
     """
     run_dir = Path(run_dir)
     inputs = identity_inputs(cfg)
-    identity = identity_hash(inputs)
     validate_driving(cfg)
     pin_threads(cfg)
     if rank_zero_only.rank != 0:
         # A process of a multi-device run other than the first (started by Lightning, or by the
         # cluster): it trains and predicts its share beside rank 0, which holds the run folder
         # and writes everything in it.
+        identity = identity_hash(inputs)
         resume = resume_point(run_dir, identity) if inputs["learned"] else None
         module, datamodule, trainer, _ = _build(cfg, run_dir, identity)
         if module.trainable:
             train(trainer, module, datamodule, run_dir, resume)
         predict_all(trainer, module, datamodule)
         return None
-    with runs.RunFolder(run_dir) as folder:
-        state = folder.claim(identity, force=bool(cfg.get("force")))
-        if state == "complete":
-            log.info("%s is complete (config %s); pass force=true to run it again", run_dir, identity)
+    with RunLifecycle(run_dir, inputs, force=boolean(cfg, "force", default=False)) as run:
+        if run.skipped:
             return None
-        if cfg.get("force"):
-            log.info("force=true: running %s from scratch (earlier results of this config removed)", run_dir)
         # Checked before anything is written: a foreign or damaged checkpoint leaves the folder as it was.
-        resume = resume_point(run_dir, identity) if inputs["learned"] else None
-        for name, text in (launch_files or {}).items():
-            atomic_write_text(run_dir / ".hydra" / name, text)
-        summary = {
-            "status": "running",
-            "error": None,
-            "experiment": cfg.get("name"),
-            "config_hash": identity,
-            "git_commit": runs.git_commit(Path(__file__).parent),
-            "seed": cfg.get("seed"),
-            "started": runs.now(),
-            "finished": None,
-            "machine": runs.machine(),
-            "budget": OmegaConf.select(cfg, "budget.name"),
-            "data": {"name": OmegaConf.select(cfg, "data.name")},
-            "choices": {k: v for k, v in choices.items() if not k.startswith("hydra")},
-            "identity": inputs,
-            "settings": flat_settings(inputs),
-        }
-        folder.write_summary(summary)
-        try:
-            validate(cfg)
-            return _train_and_evaluate(cfg, folder, summary, resume)
-        except BaseException as error:
-            folder.record_failure(summary, error)
-            raise
+        resume = resume_point(run_dir, run.identity) if inputs["learned"] else None
+        summary = run.start({"experiment": cfg.get("name"), "seed": cfg.get("seed"),
+                             "budget": OmegaConf.select(cfg, "budget.name"),
+                             "data": {"name": OmegaConf.select(cfg, "data.name")},
+                             "choices": {k: v for k, v in choices.items() if not k.startswith("hydra")}}, launch_files)
+        validate(cfg)
+        atomic_write_text(run_dir / RESOLVED_CONFIG, OmegaConf.to_yaml(cfg, resolve=True))
+        module, datamodule, trainer, root = _build(cfg, run_dir, run.identity)
+        summary.data = benchmark_record(cfg.data.name, root)
+        figure_shapes = _figure_shapes(cfg, datamodule)  # checked before any training
+        log_settings(trainer, summary)
+        if module.trainable:
+            train(trainer, module, datamodule, run_dir, resume)
+        predicted = gather_predictions(predict_all(trainer, module, datamodule), datamodule)
+        _refuse_non_finite(predicted)
+        truth = {name: datamodule.cloud(name).normals[datamodule.eval_indices(name)] for name in datamodule.test_names}
+        # One row per (split, shape) at all of its evaluation points: gather_predictions refuses any
+        # shape whose predictions do not cover its evaluation points, evaluate_shapes any missing shape.
+        per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
+        write_figures(run_dir, figure_shapes, datamodule, predicted, truth, module, trainer)
+        summary = run.finish(per_shape, predicted, datamodule)
+        log_final(trainer, summary)
+        return summary
+
+
+def _refuse_non_finite(predicted: dict[str, np.ndarray]) -> None:
+    broken = {name: int((~np.isfinite(normals)).any(axis=1).sum()) for name, normals in predicted.items()}
+    if any(broken.values()):
+        first = next(name for name, count in broken.items() if count)
+        raise RuntimeError(
+            f"the estimator predicted non-finite normals for {sum(broken.values())} points (first in {first}): "
+            "its weights are broken (a diverged training or a damaged checkpoint)"
+        )
 
 
 def pin_threads(cfg: DictConfig) -> int:
@@ -111,45 +112,6 @@ def pin_threads(cfg: DictConfig) -> int:
     return threads
 
 
-def _train_and_evaluate(cfg: DictConfig, folder: runs.RunFolder, summary: dict, resume) -> dict:
-    run_dir, identity = folder.path, summary["config_hash"]
-    runs.atomic_write_text(run_dir / "resolved_config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    module, datamodule, trainer, root = _build(cfg, run_dir, identity)
-    summary["data"] = benchmark_identity(cfg, root)
-    figure_shapes = _figure_shapes(cfg, datamodule)  # checked before any training
-    log_settings(trainer, summary)
-    if module.trainable:
-        train(trainer, module, datamodule, run_dir, resume)
-
-    predicted = gather_predictions(predict_all(trainer, module, datamodule), datamodule)
-    broken = {name: int((~np.isfinite(normals)).any(axis=1).sum()) for name, normals in predicted.items()}
-    if any(broken.values()):
-        first = next(name for name, count in broken.items() if count)
-        raise RuntimeError(
-            f"the estimator predicted non-finite normals for {sum(broken.values())} points (first in {first}): "
-            "its weights are broken (a diverged training or a damaged checkpoint)"
-        )
-    truth = {name: datamodule.cloud(name).normals[datamodule.eval_indices(name)] for name in datamodule.test_names}
-    # One row per (split, shape) at all of its evaluation points: gather_predictions refuses any
-    # shape whose predictions do not cover its evaluation points, evaluate_shapes any missing shape.
-    per_shape = evaluate_shapes(predicted, truth, datamodule.splits)
-    write_normals(run_dir, predicted, datamodule)
-    write_figures(run_dir, figure_shapes, datamodule, predicted, truth, module, trainer)
-    summary["metrics"] = folder.write_metrics(per_shape)
-
-    values = summarize(per_shape)
-    log_final(trainer, values)
-    summary.update(
-        status="complete",
-        finished=runs.now(),
-        splits={k: v for k, v in values.items() if k != "Average"},
-        average=values["Average"],
-    )
-    folder.write_summary(summary)
-    log.info("Average RMSE %.2f deg -> %s", values["Average"]["rmse"], run_dir)
-    return summary
-
-
 def _build(cfg: DictConfig, run_dir: Path, identity: str):
     """(module, datamodule, trainer, benchmark root) of a run, every setting checked; the same in
     every process of a multi-device run."""
@@ -162,7 +124,8 @@ def _build(cfg: DictConfig, run_dir: Path, identity: str):
             module.configure_optimizers()
         except Exception as err:  # noqa: BLE001 - torch raises many kinds for bad settings
             given = "; ".join(f"{group}.{key}={value!r}" for group in ("optimizer", "scheduler")
-                              for key, value in (cfg.get(group) or {}).items() if not key.startswith("_"))
+                              for key, value in OmegaConf.to_container(cfg.get(group) or {}, resolve=True).items()
+                              if not key.startswith("_"))
             raise ConfigError(f"optimizer/scheduler settings ({given}): {err}") from None
     if module.trainable != cfg.learned:
         raise ConfigError(
@@ -194,20 +157,6 @@ def _build(cfg: DictConfig, run_dir: Path, identity: str):
         use_distributed_sampler=False,  # the datamodule's batch plans shard themselves (they own the epoch's draw)
     )
     return module, datamodule, trainer, root
-
-
-def predict_all(trainer: L.Trainer, module: NormalEstimationModule, datamodule) -> list[dict] | None:
-    """The predict batches of every test point, in the test loader's order: on rank 0, all
-    processes' shares interleaved back (batch i was predicted by rank i mod world size); on
-    the other ranks, None."""
-    batches = trainer.predict(module, datamodule=datamodule)
-    if trainer.world_size == 1:
-        return batches
-    shares: list = [None] * trainer.world_size
-    torch.distributed.all_gather_object(shares, batches)
-    if trainer.global_rank != 0:
-        return None
-    return [batch for round_ in itertools.zip_longest(*shares) for batch in round_ if batch is not None]
 
 
 def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_dir: Path,
@@ -312,14 +261,14 @@ def _group(cfg: DictConfig, group: str, **kwargs) -> list:
 TEST_METRICS = [f"test/{m}" for m in ("rmse", "pgp5", "pgp10")]
 
 
-def log_settings(trainer: L.Trainer, summary: dict) -> None:
+def log_settings(trainer: L.Trainer, summary: Summary) -> None:
     """Give every logger the run's choices and settings as hyper-parameters (hparams.yaml).
 
     TensorBoard also learns the names of the final test metrics, so that its HParams view
     compares runs by them once :func:`log_final` logs their values.
     """
-    params = {**{f"choice/{k}": v for k, v in selected_choices(summary["choices"]).items()},
-              **summary["settings"], "seed": summary["seed"]}
+    params = {**{f"choice/{k}": v for k, v in selected_choices(summary.choices).items()},
+              **summary.settings, "seed": summary.seed}
     for logger in trainer.loggers:
         if isinstance(logger, TensorBoardLogger):
             logger.log_hyperparams(params, {name: float("nan") for name in TEST_METRICS})
@@ -327,45 +276,11 @@ def log_settings(trainer: L.Trainer, summary: dict) -> None:
             logger.log_hyperparams(params)
 
 
-def log_final(trainer: L.Trainer, values: dict) -> None:
+def log_final(trainer: L.Trainer, summary: Summary) -> None:
     """Give every logger the run's final test metrics (Average and per-split RMSE)."""
-    metrics = {f"test/{metric}": value for metric, value in values["Average"].items()}
-    metrics.update({f"test/{split}/rmse": v["rmse"] for split, v in values.items() if split != "Average"})
+    metrics = {f"test/{metric}": value for metric, value in summary.average.items()}
+    metrics.update({f"test/{split}/rmse": v["rmse"] for split, v in summary.splits.items()})
     for logger in trainer.loggers:
         logger.log_metrics(metrics, step=trainer.global_step)
         logger.save()
         logger.finalize("success")
-
-
-def benchmark_identity(cfg: DictConfig, root: Path) -> dict:
-    marker = runs.read_json(root / "ablate_benchmark.json") or {}
-    return {
-        "name": cfg.data.name,
-        "root": str(root),
-        "builder_version": marker.get("builder_version"),
-        "seed": marker.get("seed"),
-        "n_points": marker.get("n_points"),
-    }
-
-
-def gather_predictions(batches: list[dict], datamodule) -> dict[str, np.ndarray]:
-    """Predict batches -> shape name -> (M, 3) normals in the order of its evaluation points."""
-    shape = torch.cat([b["shape"] for b in batches]).numpy()
-    index = torch.cat([b["index"] for b in batches]).numpy()
-    normal = torch.cat([b["normal"] for b in batches]).numpy()
-    predicted = {}
-    for i, name in enumerate(datamodule.test_names):
-        rows = shape == i
-        expected = datamodule.eval_indices(name)
-        if not np.array_equal(index[rows], expected):
-            raise RuntimeError(f"predictions for {name} do not cover its evaluation points in order")
-        predicted[name] = normal[rows]
-    return predicted
-
-
-def write_normals(run_dir: Path, predicted: dict[str, np.ndarray], datamodule) -> None:
-    """PCPNet's result layout: NAME.normals, one line per evaluated point, with NAME.pidx beside it."""
-    out = run_dir / runs.NORMALS_DIR
-    for name, normals in tqdm(predicted.items(), desc="writing normals", leave=False, disable=None):
-        write_table(out / f"{name}.normals", normals, "%.6f")
-        write_table(out / f"{name}.pidx", datamodule.eval_indices(name)[:, None], "%d")

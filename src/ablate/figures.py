@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 from matplotlib import colormaps  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
-from ablate.atomic import atomic_write, atomic_write_bytes  # noqa: E402
+from ablate.runs.atomic import atomic_write, atomic_write_bytes  # noqa: E402
 
 ERROR_SCALE = 45.0  # degrees: one scale for every map, so that maps compare by eye
 ERROR_COLORS = "jet"  # the heat-map colours of the paper's Figs. 6-7

@@ -4,10 +4,12 @@ the same predict path without training."""
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 
 import hydra
 import lightning as L
+import numpy as np
 import torch
 from torch import nn
 from torchmetrics import MeanMetric
@@ -117,3 +119,32 @@ class NormalEstimationModule(L.LightningModule):
         if self.scheduler_factory is None:
             return optimizer
         return {"optimizer": optimizer, "lr_scheduler": self.scheduler_factory(optimizer)}
+
+
+def predict_all(trainer: L.Trainer, module: NormalEstimationModule, datamodule) -> list[dict] | None:
+    """The predict batches of every test point, in the test loader's order: on rank 0, all
+    processes' shares interleaved back (batch i was predicted by rank i mod world size); on
+    the other ranks, None."""
+    batches = trainer.predict(module, datamodule=datamodule)
+    if trainer.world_size == 1:
+        return batches
+    shares: list = [None] * trainer.world_size
+    torch.distributed.all_gather_object(shares, batches)
+    if trainer.global_rank != 0:
+        return None
+    return [batch for round_ in itertools.zip_longest(*shares) for batch in round_ if batch is not None]
+
+
+def gather_predictions(batches: list[dict], datamodule) -> dict[str, np.ndarray]:
+    """Predict batches -> shape name -> (M, 3) normals in the order of its evaluation points."""
+    shape = torch.cat([b["shape"] for b in batches]).numpy()
+    index = torch.cat([b["index"] for b in batches]).numpy()
+    normal = torch.cat([b["normal"] for b in batches]).numpy()
+    predicted = {}
+    for i, name in enumerate(datamodule.test_names):
+        rows = shape == i
+        expected = datamodule.eval_indices(name)
+        if not np.array_equal(index[rows], expected):
+            raise RuntimeError(f"predictions for {name} do not cover its evaluation points in order")
+        predicted[name] = normal[rows]
+    return predicted

@@ -117,7 +117,7 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarra
     from ablate.classic import estimate_normals
 
     if cfg.run is not None:
-        from ablate.trained import load_run
+        from ablate.runs.trained import load_run
 
         trained = load_run(cfg.run)
         return learned_normals(points, trained.module, trained.points_per_patch, chunk), (

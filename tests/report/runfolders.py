@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.identity import flat_settings, identity_hash, identity_inputs
+from ablate.runs.identity import flat_settings, identity_hash, identity_inputs
 from ablate.report.collect import SPLITS
 from ablate.runs import RunFolder
 from support import compose_run

@@ -30,7 +30,7 @@ import filelock
 import numpy as np
 from tqdm import tqdm
 
-from ablate.atomic import atomic_write_text
+from ablate.runs.atomic import atomic_write_text
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
@@ -322,3 +322,16 @@ def _built(root: Path, kind: str, data_cfg: Any, args: dict) -> Path:
         return root
     shapes, source = _load_shapes(kind, data_cfg, args["train"] + args["test"])
     return build_benchmark(root, shapes, source=source, progress=bool(_get(data_cfg, "progress", True)), **args)
+
+
+def benchmark_record(name: str, root: Path) -> dict[str, Any]:
+    """What a run records of the benchmark it was tested on: its name, folder and, from the
+    folder's marker (absent for an official PCPNet folder), the builder version, seed and size."""
+    try:
+        marker = json.loads((Path(root) / MARKER).read_text())
+    except (OSError, ValueError):
+        marker = {}
+    if not isinstance(marker, dict):
+        marker = {}
+    return {"name": name, "root": str(root), "builder_version": marker.get("builder_version"),
+            "seed": marker.get("seed"), "n_points": marker.get("n_points")}

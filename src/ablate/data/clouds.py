@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ablate.atomic import atomic_write
+from ablate.runs.atomic import atomic_write
 from ablate.data.pcpnet import PCPNetFormatError, parse_table, write_table
 
 READ_SUFFIXES = (".xyz", ".pts", ".ply", ".npy", ".npz", ".las", ".laz")

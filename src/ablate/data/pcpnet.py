@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ablate.atomic import atomic_write, atomic_write_bytes, atomic_write_text
+from ablate.runs.atomic import atomic_write, atomic_write_bytes, atomic_write_text
 
 SPLITS: dict[str, str] = {
     "None": "testset_no_noise.txt",
@@ -33,6 +33,11 @@ SPLITS: dict[str, str] = {
     "0.012": "testset_high_noise.txt",
     "Gradient": "testset_vardensity_gradient.txt",
     "Stripes": "testset_vardensity_striped.txt",
+}
+# How the paper labels the splits (its table rows); the keys above are the stored names.
+SPLIT_LABELS: dict[str, str] = {
+    "None": "No noise", "0.00125": "Low noise (σ=0.00125)", "0.006": "Med noise (σ=0.006)",
+    "0.012": "High noise (σ=0.012)", "Gradient": "Gradient", "Stripes": "Stripes",
 }
 TRAIN_LIST = "trainingset_whitenoise.txt"
 VALIDATION_LIST = "validationset_whitenoise.txt"  # optional in a benchmark folder

@@ -1,6 +1,6 @@
 """The PCPNet point-cloud recipe: area sampling, white noise, density variants, analytic shapes.
 
-Follows the PCPNet authors' generator (see ../shared/data/README.md): points drawn on faces
+Follows the PCPNet authors' generator (their published generation script, as the data README beside the meshes describes it): points drawn on faces
 with probability proportional to area times a density factor, uniform inside the face; the
 ground-truth normal of a point is its face's normal; Gaussian noise per coordinate with
 σ = level / (4.2·√3) × the largest bounding-box side.

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.atomic import atomic_write_text
+from ablate.runs.atomic import atomic_write_text
 from ablate.config import ConfigError
 
 from .collect import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv, single_variant

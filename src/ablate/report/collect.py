@@ -15,28 +15,24 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.identity import benchmark_id, flat_settings, identity_hash, selected_choices
-from ablate.runs import RunFolderError, check_metrics, read_metrics
+from ablate.runs.folder import RunFolderError, check_metrics, read_metrics
+from ablate.runs.identity import benchmark_id, flat_settings, identity_hash, selected_choices
+from ablate.runs.schema import LAUNCH_DIR, METRICS, METRICS_CSV, SHAPE_COLUMNS, SPLIT_LABELS, SPLITS, SUMMARY, Summary, load_summary
 
-SPLITS = ("None", "0.00125", "0.006", "0.012", "Gradient", "Stripes")
-# How the paper labels the splits (its rows).
-SPLIT_LABELS = {"None": "No noise", "0.00125": "Low noise (σ=0.00125)", "0.006": "Med noise (σ=0.006)",
-                "0.012": "High noise (σ=0.012)", "Gradient": "Gradient", "Stripes": "Stripes"}
-METRICS = ("rmse", "pgp5", "pgp10")
+__all__ = ["METRICS", "SPLITS", "SPLIT_LABELS", "load_runs", "read_results_csv", "canonical"]
 # run_shapes: the rows the run's metrics.csv holds (one per test shape), so that a results.csv
 # cut at a line boundary still shows which run lost rows.
-# data_id: the benchmark's settings without paths (ablate.identity.benchmark_id), so that runs
+# data_id: the benchmark's settings without paths (ablate.runs.identity.benchmark_id), so that runs
 # on two variants of one data name are never pooled.
 CONFIG_COLUMNS = (
     "run_dir", "experiment", "budget", "data", "data_id", "builder_version", "data_seed",
     "seed", "config_hash", "git_commit", "finished", "run_shapes",
 )
-SHAPE_COLUMNS = ("split", "shape", *METRICS, "n_points")
 RESULT_COLUMNS = (*CONFIG_COLUMNS, *SHAPE_COLUMNS)
 STATUS_COLUMNS = (*CONFIG_COLUMNS, "status", "error")
 # Between the config and the shape columns, a results frame holds one text column per recorded
 # group choice (``weighting``: its option) and per setting (``selection.k``: its value as JSON):
-# what a table selects runs by (ablate.identity.selected_choices / flat_settings).
+# what a table selects runs by (ablate.runs.identity.selected_choices / flat_settings).
 
 # Columns that must stay text when read back from CSV: "None" is a split name, not a missing
 # value, "0.00125" is a split name, not a float, and a hash like "1234e567" is not a number.
@@ -44,14 +40,14 @@ TEXT_COLUMNS = (
     "run_dir", "experiment", "budget", "data", "data_id", "builder_version",
     "config_hash", "git_commit", "finished", "split", "shape",
 )
-_RUN_MARKERS = ("summary.json", "metrics.csv", ".hydra")
+_RUN_MARKERS = (SUMMARY, METRICS_CSV, LAUNCH_DIR)
 
 
 def find_run_dirs(runs_dir: Path) -> list[Path]:
     """Every folder under ``runs_dir`` that looks like a run folder, sorted."""
     found = {p.parent for marker in _RUN_MARKERS for p in Path(runs_dir).rglob(marker)}
     # A ".hydra" folder inside a run is itself no run.
-    return sorted(d for d in found if d.name != ".hydra")
+    return sorted(d for d in found if d.name != LAUNCH_DIR)
 
 
 def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.DataFrame:
@@ -69,23 +65,23 @@ def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.Data
     return frame
 
 
-def _config(summary: dict, run_dir: str) -> dict:
-    """The configuration columns of one run, from its summary (absent keys become None)."""
-    data = summary.get("data") or {}
-    metrics = summary.get("metrics")
-    identity = summary.get("identity")
+def _config(summary: Summary | None, run_dir: str) -> dict:
+    """The configuration columns of one run, from its summary (all None without one)."""
+    if summary is None:
+        return {"run_dir": run_dir, **dict.fromkeys(CONFIG_COLUMNS[1:])}
+    metrics = summary.metrics
     return {
         "run_dir": run_dir,
-        "experiment": summary.get("experiment"),
-        "budget": summary.get("budget"),
-        "data": data.get("name"),
-        "data_id": benchmark_id(identity) if isinstance(identity, dict) else None,
-        "builder_version": data.get("builder_version"),
-        "data_seed": data.get("seed"),
-        "seed": summary.get("seed"),
-        "config_hash": summary.get("config_hash"),
-        "git_commit": summary.get("git_commit"),
-        "finished": summary.get("finished"),
+        "experiment": summary.experiment,
+        "budget": summary.budget,
+        "data": summary.data.get("name"),
+        "data_id": benchmark_id(summary.identity),
+        "builder_version": summary.data.get("builder_version"),
+        "data_seed": summary.data.get("seed"),
+        "seed": summary.seed,
+        "config_hash": summary.config_hash,
+        "git_commit": summary.git_commit,
+        "finished": summary.finished,
         "run_shapes": metrics.get("rows") if isinstance(metrics, dict) else None,
     }
 
@@ -96,26 +92,21 @@ def canonical(value) -> str:
     return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
 
 
-def selection_columns(summary: dict) -> dict[str, str]:
+def selection_columns(summary: Summary) -> dict[str, str]:
     """The recorded group choices and settings of a run, as the text columns a table selects by."""
-    choices = summary.get("choices") if isinstance(summary.get("choices"), dict) else {}
-    settings = summary.get("settings") if isinstance(summary.get("settings"), dict) else {}
-    return {**{group: option for group, option in selected_choices(choices).items() if option is not None},
-            **{key: canonical(value) for key, value in settings.items()}}
+    return {**{group: option for group, option in selected_choices(summary.choices).items() if option is not None},
+            **{key: canonical(value) for key, value in summary.settings.items()}}
 
 
-def _read_summary(run_dir: Path) -> tuple[dict, str, str | None]:
+def _read_summary(run_dir: Path) -> tuple[Summary | None, str, str | None]:
     """(summary, status, error) of a run folder; unreadable summaries are 'malformed'."""
-    path = run_dir / "summary.json"
-    if not path.exists():
-        return {}, "no summary", "summary.json missing (run killed or still starting)"
+    if not (run_dir / SUMMARY).exists():
+        return None, "no summary", f"{SUMMARY} missing (run killed or still starting)"
     try:
-        summary = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        return {}, "malformed", f"summary.json unreadable: {exc}"
-    if not isinstance(summary, dict):
-        return {}, "malformed", "summary.json is not a JSON object"
-    return summary, str(summary.get("status")), summary.get("error")
+        summary = load_summary(run_dir)
+    except ValueError as exc:
+        return None, "malformed", f"{SUMMARY} unreadable: {exc}"
+    return summary, summary.status, summary.error
 
 
 def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
@@ -123,7 +114,7 @@ def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
     summary, status, error = _read_summary(run_dir)
     record = {**_config(summary, str(run_dir.relative_to(runs_dir))), "status": status,
               "error": error}
-    if status != "complete":
+    if summary is None or not summary.complete:
         return record, None
     edited = _inconsistency(summary)
     if edited:
@@ -139,21 +130,19 @@ def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
     return record, metrics.assign(**config, **selection)[[*CONFIG_COLUMNS, *selection, *SHAPE_COLUMNS]]
 
 
-def _inconsistency(summary: dict) -> str | None:
+def _inconsistency(summary: Summary) -> str | None:
     """What in a complete run's summary disagrees with its recorded identity, if anything.
 
     The identity hash, the settings a table selects by and the seed are all recorded from one
     source, the identity inputs: an edit to any of them alone shows here.
     """
-    identity = summary.get("identity")
-    if not isinstance(identity, dict):
-        return "no identity inputs"
-    if identity_hash(identity) != summary.get("config_hash"):
-        return f"its identity inputs do not hash to its config_hash {summary.get('config_hash')}"
-    if flat_settings(identity) != summary.get("settings"):
+    identity = summary.identity
+    if identity_hash(identity) != summary.config_hash:
+        return f"its identity inputs do not hash to its config_hash {summary.config_hash}"
+    if flat_settings(identity) != summary.settings:
         return "its settings are not those of its identity inputs"
-    if identity.get("learned") and identity.get("seed") != summary.get("seed"):
-        return f"its seed {summary.get('seed')} is not its identity's {identity.get('seed')}"
+    if identity.get("learned") and identity.get("seed") != summary.seed:
+        return f"its seed {summary.seed} is not its identity's {identity.get('seed')}"
     return None
 
 

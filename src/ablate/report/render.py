@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.atomic import atomic_write_text
+from ablate.runs.atomic import atomic_write_text
 from ablate.runs import git_commit
 
 from .collect import SPLIT_LABELS

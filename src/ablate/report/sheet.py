@@ -21,9 +21,9 @@ from ablate.evaluation import angle_errors
 def load_errors(run_dir: Path, shapes: list[str] | None) -> tuple[str, dict[str, tuple[np.ndarray, np.ndarray]], dict[str, np.ndarray]]:
     """(benchmark root, shape -> (points, evaluated indices), shape -> errors) of a run folder."""
     summary = runs.read_summary(run_dir)
-    if summary is None or summary.get("status") != "complete":
+    if summary is None or not summary.complete:
         raise ValueError(f"{run_dir}: not a complete run folder")
-    root = (summary.get("data") or {}).get("root")
+    root = summary.data.get("root")
     normals_dir = run_dir / runs.NORMALS_DIR
     names = shapes or sorted(p.stem for p in normals_dir.glob("*.normals"))[:3]
     clouds, errors = {}, {}

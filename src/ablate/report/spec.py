@@ -2,7 +2,7 @@
 
 A table file is the one source for its table (its columns, rows, seeds, caption and the paper's
 numbers), read here through Hydra exactly as the sweep composes it. A column's selector is
-what the runner records for the run its overrides define (``ablate.identity``): the group
+what the runner records for the run its overrides define (``ablate.runs.identity``): the group
 choices and the dotted settings, composed with the report's benchmark and budget. The report
 selects runs by comparing those records, never by looking at built objects.
 """
@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ablate.config import CONF_DIR, ConfigError, register_resolvers
-from ablate.identity import flat_settings, identity_inputs, selected_choices
+from ablate.runs.identity import EXTERNAL_DIGEST, external_inputs, flat_settings, identity_inputs, selected_choices
 
 from .collect import SPLITS, canonical
 
@@ -120,8 +120,9 @@ class TableConfig:
                 cfg = self._compose(overrides, hydra=True)
             if column.external is not None:
                 # Another method's results: what `ablate evaluate normals_dir=... label=NAME` records.
+                inputs = external_inputs(column.external, "", {}, cfg.datamodule.eval_points)
                 _SELECTORS[key] = Selector({"external": column.external}, {
-                    "learned": canonical(False), "datamodule.eval_points": canonical(cfg.datamodule.eval_points)})
+                    k: canonical(v) for k, v in flat_settings(inputs).items() if k != EXTERNAL_DIGEST})
             else:
                 choices = selected_choices(dict(cfg.hydra.runtime.choices))
                 inputs = identity_inputs(cfg)

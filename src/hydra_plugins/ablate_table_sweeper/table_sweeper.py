@@ -22,7 +22,7 @@ from hydra.errors import CompactHydraException, ConfigCompositionException, Hydr
 from omegaconf import OmegaConf
 
 from ablate.config import ConfigError
-from ablate.identity import run_id
+from ablate.runs.identity import run_id
 
 log = logging.getLogger(__name__)
 

@@ -13,17 +13,20 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from ablate import runs
-from ablate.checkpoints import LAST, resume_point
 from ablate.lit import NormalEstimationModule
+
+from .checkpoints import LAST, resume_point
+from .folder import RunFolderError
+from .schema import RESOLVED_CONFIG, SUMMARY, Summary, read_summary
 
 
 @dataclass
 class TrainedRun:
-    """A complete run's module (eval mode), its config, identity and checkpoint digest."""
+    """A complete run's module (eval mode), its config and record, identity and checkpoint digest."""
 
     run_dir: Path
     cfg: DictConfig
+    summary: Summary
     module: NormalEstimationModule
     identity: str
     checkpoint_sha256: str
@@ -36,26 +39,26 @@ class TrainedRun:
 def load_run(run_dir: str | Path) -> TrainedRun:
     """The trained module of a complete run folder; RunFolderError (one line) for anything else."""
     run_dir = Path(run_dir)
-    summary = runs.read_summary(run_dir)
+    summary = read_summary(run_dir)
     if summary is None:
-        raise runs.RunFolderError(f"{run_dir}: not a run folder (no readable {runs.SUMMARY}); pass the folder of a trained run")
-    if summary.get("status") != "complete":
-        raise runs.RunFolderError(f"{run_dir}: the run is {summary.get('status')}, not complete; finish it first "
-                                  "(run its command again)")
-    config = run_dir / "resolved_config.yaml"
+        raise RunFolderError(f"{run_dir}: not a run folder (no readable {SUMMARY}); pass the folder of a trained run")
+    if not summary.complete:
+        raise RunFolderError(f"{run_dir}: the run is {summary.status}, not complete; finish it first "
+                             "(run its command again)")
+    config = run_dir / RESOLVED_CONFIG
     if not config.is_file():
-        raise runs.RunFolderError(f"{run_dir}: resolved_config.yaml is missing; the run folder is incomplete")
+        raise RunFolderError(f"{run_dir}: {RESOLVED_CONFIG} is missing; the run folder is incomplete")
     cfg = OmegaConf.load(config)
-    identity = summary.get("config_hash")
+    identity = summary.config_hash
     module = NormalEstimationModule.from_config(cfg)
     digest = ""
     if module.trainable:
         found = resume_point(run_dir, identity)  # CRC and identity stamp checked, one-line errors
         if found is None:
-            raise runs.RunFolderError(f"{run_dir / LAST}: missing; a learned run needs its checkpoint")
+            raise RunFolderError(f"{run_dir / LAST}: missing; a learned run needs its checkpoint")
         data = found[0].read_bytes()
         digest = hashlib.sha256(data).hexdigest()
         checkpoint = torch.load(found[0], map_location="cpu", weights_only=False)
         module.load_state_dict(checkpoint["state_dict"])
     module.eval()
-    return TrainedRun(run_dir, cfg, module, identity, digest)
+    return TrainedRun(run_dir, cfg, summary, module, identity, digest)

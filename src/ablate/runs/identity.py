@@ -9,6 +9,11 @@ which selects nothing, changes nothing), how a run is shown or driven (progress 
 counts, where patches are made, checkpoint intervals, ``force``), and keys nobody reads
 (``+foo=1``). ``compile`` enters only when it is on, so that runs without it keep their hashes.
 
+Three kinds of run have identities, all made here: a run of ``python -m ablate`` (from its
+composed config, :func:`identity_inputs`), an evaluation of a trained run on another benchmark
+(:func:`evaluation_inputs`) and another method's results scored by ``ablate evaluate``
+(:func:`external_inputs`).
+
 The hash is computed from the composed config alone, before anything is built: Hydra's run
 folder name calls it through the ``run_id`` resolver, and the runner records it (with its
 inputs) in ``summary.json`` and in every checkpoint.
@@ -40,6 +45,15 @@ NOT_READ = {
 }
 # datamodule keys that only the training reads.
 TRAINING_ONLY = {"datamodule": ("patches_per_shape", "batch_size", "seed", "val_patches_per_shape", "draws")}
+
+
+def data_inputs(data: DictConfig) -> dict[str, Any]:
+    """The benchmark settings a run reads (its data config without what only shows progress)."""
+    try:
+        value = OmegaConf.to_container(data, resolve=True)
+    except OmegaConfBaseException as err:
+        raise ConfigError(f"data: {str(err).splitlines()[0]}") from None
+    return {k: v for k, v in value.items() if k not in NOT_READ["data"]}
 
 
 def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
@@ -77,6 +91,26 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
         if boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)"):
             inputs["compile"] = True
     return inputs
+
+
+def evaluation_inputs(source: dict[str, Any], data: dict[str, Any], eval_points: int | None,
+                      checkpoint_sha256: str | None) -> dict[str, Any]:
+    """The identity of a trained run (its identity inputs ``source``) evaluated on the benchmark
+    ``data`` (:func:`data_inputs`) at ``eval_points``: the source's settings, so that a table on
+    that benchmark selects it like a run, with the checkpoint it evaluated."""
+    return {**source, "data": data, "datamodule": {**source["datamodule"], "eval_points": eval_points},
+            "evaluated_checkpoint": checkpoint_sha256 or None}
+
+
+# What a table cannot know of another method's results: their bytes.
+EXTERNAL_DIGEST = "normals_sha256"
+
+
+def external_inputs(label: str, normals_sha256: str, data: dict[str, Any], eval_points: int | None) -> dict[str, Any]:
+    """The identity of another method's results (labelled ``label``) scored on ``data``: other
+    files in the same folder are another evaluation."""
+    return {"learned": False, "external": label, EXTERNAL_DIGEST: normals_sha256, "data": data,
+            "datamodule": {"eval_points": eval_points}}
 
 
 # Groups a report does not select by: it fixes the benchmark and the budget itself, an

@@ -18,7 +18,7 @@ from typing import Any
 import torch
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
-from ablate.runs import RunFolderError
+from .folder import RunFolderError
 
 LAST = Path("checkpoints") / "last.ckpt"
 IDENTITY_KEY = "ablate_identity"

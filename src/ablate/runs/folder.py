@@ -1,21 +1,19 @@
 """A run's folder: one writer at a time, whose run it is, and whether its results are complete.
 
-A folder belongs to one identity (ablate/identity.py): the hash in its ``summary.json``. A run
-of another config never resumes, skips or overwrites it. Its results count as complete only
+A folder belongs to one identity (ablate/runs/identity.py): the hash in its ``summary.json``. A
+run of another config never resumes, skips or overwrites it. Its results count as complete only
 while ``metrics.csv`` is byte for byte the file the run wrote (its SHA-256 is in the summary)
 and has one row per test shape.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
 import hashlib
 import io
 import json
 import os
 import platform
 import shutil
-import subprocess
 import traceback
 from pathlib import Path
 from typing import Any
@@ -24,58 +22,13 @@ import filelock
 import numpy as np
 import pandas as pd
 
-from ablate.atomic import atomic_write_bytes, atomic_write_text
-
-SUMMARY = "summary.json"
-METRICS = "metrics.csv"
-NORMALS_DIR = "normals"
-ERROR = "error.txt"
-LOCK = ".lock"
-OWNER = ".owner"  # who holds the lock: read by a second process to say who is in its way
-METRICS_COLUMNS = ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
-# What a forced re-run removes before it starts: every result of the earlier run.
-RESULTS = ("checkpoints", "tensorboard", METRICS, NORMALS_DIR, ERROR)
+from .atomic import atomic_write_bytes, atomic_write_text
+from .provenance import now
+from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, read_summary, write_summary
 
 
 class RunFolderError(RuntimeError):
     """A run folder this run may not use, or cannot read; the message says the way out."""
-
-
-def now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-
-
-def atomic_write_json(path: Path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False) + "\n")
-
-
-def git_commit(cwd: Path | None = None) -> str | None:
-    """The commit of the code, with '+dirty' when the work tree has changes; None outside git."""
-    try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=cwd, capture_output=True, text=True, check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return sha + ("+dirty" if dirty else "")
-
-
-def machine() -> dict[str, Any]:
-    import torch  # here, so that the report (which reads run folders) does not load torch
-
-    return {
-        "host": platform.node(),
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "cpus": os.cpu_count(),
-        "torch_threads": torch.get_num_threads(),
-        "gpu": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
-    }
 
 
 def read_json(path: Path) -> dict[str, Any] | None:
@@ -86,16 +39,12 @@ def read_json(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def read_summary(run_dir: Path) -> dict[str, Any] | None:
-    return read_json(Path(run_dir) / SUMMARY)
-
-
 # ----------------------------------------------------------------------------- metrics.csv
 
 
 def metrics_bytes(per_shape: pd.DataFrame) -> bytes:
     """The bytes of ``metrics.csv`` for per-shape results (one row per test shape)."""
-    return per_shape[METRICS_COLUMNS].to_csv(index=False, float_format="%.6f").encode()
+    return per_shape[list(SHAPE_COLUMNS)].to_csv(index=False, float_format="%.6f").encode()
 
 
 def metrics_record(data: bytes, per_shape: pd.DataFrame) -> dict[str, Any]:
@@ -108,14 +57,14 @@ def metrics_record(data: bytes, per_shape: pd.DataFrame) -> dict[str, Any]:
     }
 
 
-def read_metrics(run_dir: Path, summary: dict[str, Any]) -> pd.DataFrame:
+def read_metrics(run_dir: Path, summary: Summary) -> pd.DataFrame:
     """The per-shape results of a complete run, checked against its summary.
 
     Raises RunFolderError naming the file when metrics.csv is missing, differs from the file
     the run wrote (truncated, edited), has a non-number or does not cover the test shapes.
     """
-    path = Path(run_dir) / METRICS
-    record = summary.get("metrics")
+    path = Path(run_dir) / METRICS_CSV
+    record = summary.metrics
     if not isinstance(record, dict) or "sha256" not in record:
         raise RunFolderError(f"{path.parent / SUMMARY}: no metrics digest (written by an older ablate?); run it again")
     try:
@@ -139,7 +88,7 @@ def check_metrics(frame: pd.DataFrame, source: str) -> pd.DataFrame:
     line i + 2 (after the header); ``source`` names the file in the message.
     """
     frame = frame.copy()
-    missing = [c for c in METRICS_COLUMNS if c not in frame.columns]
+    missing = [c for c in SHAPE_COLUMNS if c not in frame.columns]
     if missing:
         raise RunFolderError(f"{source}: lacks columns {', '.join(missing)}")
     if frame.empty:
@@ -168,7 +117,7 @@ def check_metrics(frame: pd.DataFrame, source: str) -> pd.DataFrame:
 def is_complete(run_dir: Path, identity: str) -> bool:
     """True when the folder holds finished, intact results of this very configuration."""
     summary = read_summary(run_dir)
-    if not summary or summary.get("status") != "complete" or summary.get("config_hash") != identity:
+    if summary is None or not summary.complete or summary.config_hash != identity:
         return False
     try:
         read_metrics(run_dir, summary)
@@ -209,55 +158,62 @@ class RunFolder:
     def claim(self, identity: str, force: bool) -> str:
         """Whose folder this is: 'complete' (skip), 'resume' or 'new'; RunFolderError if another config's.
 
-        ``force`` makes a run of this config start from scratch: its earlier results are removed.
+        ``force`` makes a run of this config start from scratch: everything the earlier run wrote
+        is removed (the folder is emptied but for its lock), whatever loggers and figures it had.
         """
         path = self.path / SUMMARY
         summary = None
-        if path.exists():
-            summary = read_json(path)
-            if not isinstance(summary, dict):
+        if path.exists() or path.is_symlink():
+            summary = read_summary(self.path)
+            if summary is None:
                 raise RunFolderError(
                     f"{path}: unreadable, so it is unknown which config this folder holds; "
                     "delete the folder or give this run another one (hydra.run.dir=...)"
                 )
-            theirs = summary.get("config_hash")
-            if theirs != identity:
+            if summary.config_hash != identity:
                 raise RunFolderError(
-                    f"{self.path} holds another configuration's run (config {theirs}, status "
-                    f"{summary.get('status')}), this config is {identity}: give this run another folder "
+                    f"{self.path} holds another configuration's run (config {summary.config_hash}, status "
+                    f"{summary.status}), this config is {identity}: give this run another folder "
                     "(hydra.run.dir=...) or delete that one"
                 )
         if force:
-            for name in RESULTS:
-                target = self.path / name
-                if target.is_dir():
-                    shutil.rmtree(target)
-                else:
-                    target.unlink(missing_ok=True)
+            self.clear()
             return "new"
         if is_complete(self.path, identity):
             return "complete"
         return "resume" if summary is not None else "new"
 
-    def write_summary(self, summary: dict[str, Any]) -> None:
-        atomic_write_json(self.path / SUMMARY, summary)
+    def clear(self) -> None:
+        """Remove every entry of the folder but the lock this process holds (a symlink is removed,
+        never followed)."""
+        for entry in self.path.iterdir():
+            if entry.name in (LOCK, OWNER):
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+
+    def write_summary(self, summary: Summary) -> None:
+        write_summary(self.path, summary)
 
     def write_metrics(self, per_shape: pd.DataFrame) -> dict[str, Any]:
         """Write metrics.csv; returns its record for the summary."""
         data = metrics_bytes(per_shape)
-        atomic_write_bytes(self.path / METRICS, data)
+        atomic_write_bytes(self.path / METRICS_CSV, data)
         return metrics_record(data, per_shape)
 
-    def record_failure(self, summary: dict[str, Any], error: BaseException) -> None:
+    def record_failure(self, summary: Summary, error: BaseException) -> None:
         """Mark the run failed, with the one-line error in the summary and the traceback beside it.
 
         Ctrl-C (which Lightning turns into SystemExit after its graceful shutdown) is recorded as
         'interrupted': nothing is wrong with the run, and its command resumes it.
         """
+        summary.finished = now()
         if isinstance(error, (KeyboardInterrupt, SystemExit)):
-            self.write_summary({**summary, "status": "interrupted", "finished": now(),
-                                "error": "interrupted (Ctrl-C or a signal); run the same command to resume"})
+            summary.status, summary.error = "interrupted", "interrupted (Ctrl-C or a signal); run the same command to resume"
+            self.write_summary(summary)
             return
-        message = f"{type(error).__name__}: {error}".strip().rstrip(":")
-        self.write_summary({**summary, "status": "failed", "error": message, "finished": now()})
+        summary.status, summary.error = "failed", f"{type(error).__name__}: {error}".strip().rstrip(":")
+        self.write_summary(summary)
         atomic_write_text(self.path / ERROR, "".join(traceback.format_exception(error)))

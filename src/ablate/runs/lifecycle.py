@@ -1,0 +1,112 @@
+"""One lifecycle for every kind of run: claim the folder -> skip if complete -> running ->
+complete, failed or interrupted, with the metrics and their digest.
+
+Training runs (``ablate.experiment``), evaluations of a trained run and another method's
+results (``ablate.evaluate``) all go through :class:`RunLifecycle`::
+
+    with RunLifecycle(run_dir, inputs, force) as run:
+        if run.skipped:
+            return None
+        ...                                  # checks that must not touch the folder
+        run.start(fields, launch_files)      # from here on a failure is recorded in the folder
+        ...                                  # the science
+        return run.finish(per_shape, predicted, datamodule)
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from .atomic import atomic_write_text
+from .folder import RunFolder, RunFolderError
+from .identity import flat_settings, identity_hash
+from .provenance import machine, now, provenance
+from .schema import LAUNCH_DIR, NORMALS_DIR, Summary
+
+log = logging.getLogger("ablate")
+CODE = Path(__file__).resolve().parents[1]  # the package whose commit a run records
+
+
+class RunLifecycle:
+    """A run folder held for one run, from its claim to its end (a context manager).
+
+    ``inputs`` are the run's identity inputs (:mod:`ablate.runs.identity`); the folder is
+    refused (RunFolderError, nothing touched) when another process holds it or another
+    identity's run is in it. ``skipped`` is true when it already holds this run, complete.
+    """
+
+    def __init__(self, run_dir: Path, inputs: dict[str, Any], force: bool):
+        self.path = Path(run_dir)
+        self.inputs = inputs
+        self.identity = identity_hash(inputs)
+        self.force = force
+        self.summary: Summary | None = None
+        self._folder = RunFolder(self.path)
+
+    def __enter__(self) -> RunLifecycle:
+        self._folder.__enter__()
+        try:
+            self.state = self._folder.claim(self.identity, force=self.force)
+        except BaseException:
+            self._folder.__exit__(None, None, None)
+            raise
+        if self.skipped:
+            log.info("%s is complete (config %s); pass force=true to run it again", self.path, self.identity)
+        elif self.force:
+            log.info("force=true: running %s from scratch (earlier results of this config removed)", self.path)
+        return self
+
+    @property
+    def skipped(self) -> bool:
+        return self.state == "complete"
+
+    def start(self, fields: Mapping[str, Any], launch_files: Mapping[str, str] | None = None) -> Summary:
+        """Record the run as running: ``fields`` are the Summary's descriptive fields (experiment,
+        seed, budget, data, choices, source); ``launch_files`` go to ``.hydra/``."""
+        for name, text in (launch_files or {}).items():
+            atomic_write_text(self.path / LAUNCH_DIR / name, text)
+        commit, record = provenance(CODE)
+        self.summary = Summary(status="running", config_hash=self.identity, identity=self.inputs,
+                               settings=flat_settings(self.inputs), git_commit=commit, provenance=record,
+                               machine=machine(), started=now(), **fields)
+        self._folder.write_summary(self.summary)
+        return self.summary
+
+    def write_normals(self, predicted: Mapping[str, np.ndarray], datamodule) -> None:
+        """PCPNet's result layout: NAME.normals, one line per evaluated point, with NAME.pidx beside it."""
+        from ablate.data.pcpnet import write_table
+
+        out = self.path / NORMALS_DIR
+        for name, normals in tqdm(predicted.items(), desc="writing normals", leave=False, disable=None):
+            write_table(out / f"{name}.normals", normals, "%.6f")
+            write_table(out / f"{name}.pidx", datamodule.eval_indices(name)[:, None], "%d")
+
+    def finish(self, per_shape: pd.DataFrame, predicted: Mapping[str, np.ndarray], datamodule) -> Summary:
+        """Write the normals, ``metrics.csv`` and the complete summary (``summary.json`` last)."""
+        from ablate.evaluation import summarize
+
+        assert self.summary is not None, "start() the run first"
+        self.write_normals(predicted, datamodule)
+        self.summary.metrics = self._folder.write_metrics(per_shape)
+        values = summarize(per_shape)
+        self.summary.status, self.summary.finished = "complete", now()
+        self.summary.splits = {k: v for k, v in values.items() if k != "Average"}
+        self.summary.average = values["Average"]
+        self._folder.write_summary(self.summary)
+        log.info("Average RMSE %.2f deg -> %s", values["Average"]["rmse"], self.path)
+        return self.summary
+
+    def __exit__(self, kind, error, tb) -> None:
+        try:
+            if self.summary is not None and self.summary.status == "running":
+                self._folder.record_failure(self.summary, error if error is not None else RunFolderError(
+                    "the run ended without results"))
+        finally:
+            self._folder.__exit__(kind, error, tb)
