@@ -17,7 +17,7 @@ import argparse
 import os
 from pathlib import Path
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as `import ablate` sets it; before torch
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as the ablate command sets it; before torch
 
 import numpy as np
 import pykdtree.kdtree as pykdtree

@@ -17,7 +17,9 @@ import argparse
 import statistics
 from pathlib import Path
 
-import ablate  # noqa: F401  first, as in the CLI: it sets OpenMP's wait policy before torch loads
+from ablate.cli import prepare_process
+
+prepare_process()  # first, as the CLI does: OpenMP's wait policy before torch loads
 import numpy as np
 import torch
 

@@ -85,4 +85,5 @@ hydra:
     subdir: ${data.name}/${budget.name}/${name}/${run_name}-${run_id:}
   output_subdir: null     # the runner writes .hydra/ once the folder is known to be this run's
   job:
+    name: run             # the run's log: RUN_DIR/run.log
     chdir: false

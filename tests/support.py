@@ -10,7 +10,7 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
-from ablate.config import register_resolvers
+from ablate.resolvers import register_resolvers
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"  # the read-only material beside the checkout (paper, data)
@@ -48,7 +48,8 @@ def run(overrides: list[str], run_dir: Path):
 
 
 def command(module: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    """`python -m MODULE ARGS` as a user runs it (Hydra's short errors), its output captured."""
+    """`python -m MODULE ARGS` as a user runs it (Hydra's short errors), its output captured;
+    MODULE may name a subcommand (``"ablate predict"``)."""
     return commands(module, [list(args)], cwd)[0]
 
 
@@ -56,7 +57,7 @@ def commands(module: str, arg_lists: list[list[str]], cwd: Path = REPO) -> list[
     """`python -m MODULE ARGS` for each ARGS of arg_lists, all started at once (each is mostly
     Python's and torch's start-up), as ``command`` runs one; in the order of arg_lists."""
     env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
-    started = [subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    started = [subprocess.Popen([sys.executable, "-m", *module.split(), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, env=env, cwd=cwd) for args in arg_lists]
     done = []
     for process, args in zip(started, arg_lists):

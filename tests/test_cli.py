@@ -14,7 +14,7 @@ from support import REPO
 
 def ablate(*args: str, module: str = "ablate") -> subprocess.CompletedProcess:
     env = {**os.environ, "HYDRA_FULL_ERROR": "0"}
-    return subprocess.run([sys.executable, "-m", module, *args], cwd=REPO, capture_output=True, text=True, env=env, timeout=600)
+    return subprocess.run([sys.executable, "-m", *module.split(), *args], cwd=REPO, capture_output=True, text=True, env=env, timeout=600)
 
 
 def test_unknown_experiment_lists_the_known_ones():
@@ -42,7 +42,7 @@ def test_a_setting_the_run_identity_cannot_read_is_one_line(tmp_path):
 def test_lightning_lines_are_logged_once(small_data, tmp_path):
     result = ablate("+experiment=pca", "budget=smoke", *small_data, f"hydra.run.dir={tmp_path}")
     assert result.returncode == 0, result.stderr
-    lines = [line.split("] - ", 1)[-1] for line in (tmp_path / "__main__.log").read_text().splitlines()]
+    lines = [line.split("] - ", 1)[-1] for line in (tmp_path / "run.log").read_text().splitlines()]
     assert lines.count("GPU available: False, used: False") == 1
     assert (result.stdout + result.stderr).count("GPU available: False") == 1
 
@@ -68,7 +68,7 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
     statuses = {p.parent.name.rsplit("-", 1)[0]: runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY)}
     assert statuses == {"n18-o2": "complete", "n18-o7": "failed"}
 
-    report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), module="ablate.report")
+    report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), module="ablate report")
     assert report.returncode == 0, report.stderr
     readme = (tmp_path / "reports" / "README.md").read_text()
     assert "n18-o7" in readme and "jet order must be 1, 2, 3 or 4" in readme
@@ -81,7 +81,7 @@ def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
     assert len(list(sweep.rglob(runs.SUMMARY))) == 8
 
     out = tmp_path / "reports"
-    report = ablate("--runs", str(sweep), "--out", str(out), "--table", "table3", module="ablate.report")
+    report = ablate("--runs", str(sweep), "--out", str(out), "--table", "table3", module="ablate report")
     assert report.returncode == 0, report.stderr
     cells = pd.read_csv(out / "table3.csv", keep_default_na=False, na_values=[""])
     ours = cells[cells["source"] == "ours"]
@@ -107,9 +107,9 @@ def test_a_table_column_that_cannot_compose_is_named_by_the_sweep_and_the_report
     assert clash.stderr.splitlines()[0] == "k is set by the table's column 'Ours 256'; remove it from the command line"
     (tmp_path / "empty").mkdir()
     report = ablate("--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "out"), "--config-dir", str(tmp_path / "conf"),
-                    "--table", "typo", module="ablate.report")
+                    "--table", "typo", module="ablate report")
     assert report.returncode == 2
-    assert report.stderr.strip() == ("ablate.report: table/typo.yaml: column 'mine': overrides data=procedural budget=cpu "
+    assert report.stderr.strip() == ("error: table/typo.yaml: column 'mine': overrides data=procedural budget=cpu "
                                      "+experiment=baselin seed=0: In 'config': Could not find 'experiment/baselin'")
 
 

@@ -46,7 +46,7 @@ def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run
         assert len(normals) == len(pidx) == 40 and len(set(pidx.tolist())) == 40
     # Rank 1 leaves its Hydra log only; results, checkpoints and TensorBoard are rank 0's.
     # (the in-process single run has no command line: no Hydra log and no .hydra/)
-    one_process = {p.name for p in (tmp_path / "single").iterdir()} | {"__main__.log", ".hydra"}
+    one_process = {p.name for p in (tmp_path / "single").iterdir()} | {"run.log", ".hydra"}
     assert {p.name for p in ddp_run.iterdir()} == one_process | {"train_ddp_process_1.log"}
     assert "Average RMSE" not in (ddp_run / "train_ddp_process_1.log").read_text()
     writers = {p.name.split(".")[-2] for p in (ddp_run / "tensorboard").rglob("events.out.tfevents.*")}
@@ -72,7 +72,7 @@ def test_killed_rank_0_resumes_to_the_uninterrupted_result(ddp_run, small_data, 
     assert checkpoint_epoch(folder / LAST) == 1 and runs.read_summary(folder).status == "running"
     again = command("ablate", *args)
     assert again.returncode == 0, again.stderr[-3000:]
-    assert "resuming" in (folder / "__main__.log").read_text()
+    assert "resuming" in (folder / "run.log").read_text()
     assert (folder / runs.METRICS_CSV).read_bytes() == (ddp_run / runs.METRICS_CSV).read_bytes()
     assert json.loads((folder / runs.SUMMARY).read_text())["config_hash"] == runs.read_summary(ddp_run).config_hash
 

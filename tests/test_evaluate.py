@@ -27,7 +27,7 @@ def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
     shutil.copytree(root, other)
     (other / "trainingset_whitenoise.txt").unlink()  # not needed to evaluate
     (other / "testset_high_noise.txt").unlink()  # any subset of the six test lists
-    done = command("ablate.evaluate", f"run={run_dir}", f"data.root={other}", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    done = command("ablate evaluate", f"run={run_dir}", f"data.root={other}", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     (folder,) = [p.parent for p in (tmp_path / "runs").rglob(runs.SUMMARY)]
     assert folder.relative_to(tmp_path / "runs").parts[:3] == ("pcpnet", "smoke", "evaluate")
@@ -41,7 +41,7 @@ def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
     np.testing.assert_allclose(np.loadtxt(folder / runs.NORMALS_DIR / f"{name}.normals"),
                                np.loadtxt(run_dir / runs.NORMALS_DIR / f"{name}.normals"), atol=2e-6)
     # Run again: complete, skipped; the report selects it by the source's choices and settings.
-    again = command("ablate.evaluate", f"run={run_dir}", f"data.root={other}", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
+    again = command("ablate evaluate", f"run={run_dir}", f"data.root={other}", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
     assert again.returncode == 0 and "is complete" in again.stdout + again.stderr
     # A table on the other benchmark takes it as the column of its source's settings ("Full n=3").
     build_report(tmp_path / "runs", tmp_path / "reports", tables=["table4"])
@@ -55,7 +55,7 @@ def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
 def test_another_methods_results_become_a_column(source, tmp_path):
     run_dir, root = source
     # Our own run's normals/ folder is in PCPNet's result layout (NAME.normals + NAME.pidx).
-    done = command("ablate.evaluate", f"normals_dir={run_dir / runs.NORMALS_DIR}", "label=mine", "budget_name=smoke",
+    done = command("ablate evaluate", f"normals_dir={run_dir / runs.NORMALS_DIR}", "label=mine", "budget_name=smoke",
                    "data=procedural", f"data.root={root}", "data.n_points=3000", "data.n_eval=50",
                    "data.train=[box,torus]", "data.test=[octahedron]", "data.analytic=[sphere_analytic]",
                    "data.validation=[octahedron]", "eval_points=16", f"runs_dir={tmp_path / 'runs'}", cwd=tmp_path)
@@ -87,7 +87,7 @@ def test_refusals_are_one_line(source, tmp_path):
         ([f"normals_dir={tmp_path}", f"data.root={root}"], "error: normals_dir=... needs label=NAME"),
         ([f"normals_dir={tmp_path}", "label=x", "budget_name=cpu", f"data.root={root}"], f"error: {tmp_path}/"),
     ]
-    results = commands("ablate.evaluate", [[*args, f"runs_dir={tmp_path / 'runs'}"] for args, _ in cases], cwd=tmp_path)
+    results = commands("ablate evaluate", [[*args, f"runs_dir={tmp_path / 'runs'}"] for args, _ in cases], cwd=tmp_path)
     for (_, message), result in zip(cases, results):
         assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
         assert result.stderr.strip().startswith(message), result.stderr

@@ -89,6 +89,23 @@ def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_p
     assert logs and not logs & first_logs  # the old logs went with it
 
 
+def test_a_forced_rerun_leaves_nothing_of_the_first(tiny_data, tmp_path):
+    """Whatever the first run wrote (figures, the CSV logger's folder, a file of a logger ablate does
+    not know), a forced rerun starts from an empty folder: only what the second run writes is there."""
+    first = ["budget=smoke", "logger=[tensorboard,csv]", "figures.shapes=first", *tiny_data]
+    run(first, tmp_path)
+    assert (tmp_path / "figures").is_dir() and (tmp_path / "csv").is_dir()
+    (tmp_path / "mlruns").mkdir()
+    (tmp_path / "mlruns" / "meta.yaml").write_text("a store of the first run")
+    before = {p.relative_to(tmp_path): p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()}
+    again = run([*first[:1], "logger=tensorboard", "figures.shapes=[]", *tiny_data, "force=true"], tmp_path)
+    assert again.status == "complete"
+    left = {p.relative_to(tmp_path) for p in tmp_path.rglob("*")}
+    assert not any(part in {"figures", "csv", "mlruns"} for path in left for part in path.parts)
+    stale = [p for p in left if p in before and p.name != runs.LOCK and (tmp_path / p).stat().st_mtime_ns == before[p]]
+    assert stale == [], stale  # every file there but the lock was written by the second run
+
+
 def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
     base = ["+experiment=pca", "budget=smoke", *small_data]
     first = run(base, tmp_path)

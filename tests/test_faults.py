@@ -130,7 +130,7 @@ def test_training_killed_in_epoch_2_resumes_to_the_same_result(tiny_data, tmp_pa
 
     again = subprocess.run(command(*args), cwd=REPO, capture_output=True, text=True, timeout=300, env=_env())
     assert again.returncode == 0, again.stderr[-2000:]
-    log = (folder / "__main__.log").read_text()
+    log = (folder / "run.log").read_text()
     assert f"resuming {folder} from checkpoints/last.ckpt (saved in epoch {killed_in} at step" in log
     assert log.count("resuming") == 1 and "is in use by" not in log  # the turned-away process wrote nothing
     assert sorted(p.name for p in (folder / "checkpoints").iterdir()) == ["last.ckpt"]
@@ -192,7 +192,7 @@ def test_a_benchmark_build_killed_mid_way_resumes_to_the_same_bytes(tmp_path):
     params = ["data=procedural", "data.n_points=1500", "data.n_eval=40", "data.progress=false"]
     folder = tmp_path / "killed"
     # The 8th file written: the third cloud's .xyz and .normals are there, its .pidx is not.
-    killed_at("ablate.data.pcpnet:write_table", 8, "after", *params, f"data.root={folder}", module="ablate.build")
+    killed_at("ablate.data.pcpnet:write_table", 8, "after", "build", *params, f"data.root={folder}")
     assert not (folder / MARKER).exists() and (folder / "box_noise_white_5.00e-02.normals").exists()
     assert not (folder / "box_noise_white_5.00e-02.pidx").exists()
     assert build_procedural(*params[1:3], f"data.root={folder}") == folder

@@ -10,7 +10,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 from ablate import runs
 from ablate.config import ConfigError
-from ablate.report.sheet import main as sheet
+from ablate.cli.sheet import main as sheet
 from support import run
 
 

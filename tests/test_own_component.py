@@ -78,7 +78,7 @@ def test_own_weighting_head_reaches_its_own_table(tiny_data, tmp_path):
 
     out = tmp_path / "reports"
     report = subprocess.run(
-        [sys.executable, "-m", "ablate.report", "--runs", str(sweep), "--out", str(out), "--config-dir", str(conf),
+        [sys.executable, "-m", "ablate", "report", "--runs", str(sweep), "--out", str(out), "--config-dir", str(conf),
          "--table", "mine"], cwd=REPO, capture_output=True, text=True, env=env, timeout=600)
     assert report.returncode == 0, report.stderr
     cells = pd.read_csv(out / "mine.csv", keep_default_na=False, na_values=[""])

@@ -119,7 +119,7 @@ def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_pa
         ([f"run={run_dir}", f"input={root}/octahedron.xyz", "output=x.npy", "chunk=100000"],
          "error: chunk=100000: at most 4096 patches per batch"),
     ]
-    done, *refused = commands("ablate.predict", [args for args, _ in cases])
+    done, *refused = commands("ablate predict", [args for args, _ in cases])
     assert done.returncode == 0, done.stderr
     assert out.stat().st_size > 0 and "normals from run" in done.stdout + done.stderr
     for (_, message), result in zip(cases[1:], refused):

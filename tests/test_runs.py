@@ -1,9 +1,11 @@
 """Run folders: atomic writes, completeness, one writer at a time."""
 
+import json
 import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -115,3 +117,35 @@ def test_ctrl_c_is_recorded_as_interrupted_not_failed(tmp_path, error, status):
     assert (tmp_path / runs.ERROR).exists() == (status == "failed")
     with runs.RunFolder(tmp_path) as folder:
         assert folder.claim("abc", force=False) == "resume"  # the same command picks it up again
+
+
+def test_importing_ablate_changes_nothing_global():
+    """A library user's import of every module leaves the environment, the resolvers, the umask and
+    torch's thread count as they were."""
+    code = """
+import os, importlib, pkgutil, torch
+from omegaconf import OmegaConf
+env, mask, threads = dict(os.environ), os.umask(0o027), torch.get_num_threads()
+import ablate
+for info in pkgutil.walk_packages(ablate.__path__, "ablate."):
+    if not info.name.endswith("__main__"):
+        importlib.import_module(info.name)
+assert dict(os.environ) == env, set(os.environ.items()) ^ set(env.items())
+assert not any(OmegaConf.has_resolver(name) for name in ("plus", "times", "run_id"))
+assert os.umask(0) == 0o027 and torch.get_num_threads() == threads
+"""
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_summary_of_schema_1_reads_and_an_unknown_schema_is_refused(tmp_path):
+    """Summaries written before the schema had a version (every committed run's) read as version 1,
+    their provenance unknown but their commit's; a newer schema is refused by name."""
+    shipped = runs.read_summary(Path(runs.__file__).parents[1] / "shipped" / "full-cpu")
+    assert shipped.schema == 1 and shipped.provenance is None and shipped.dirty is False and shipped.complete
+    data = json.loads((Path(runs.__file__).parents[1] / "shipped" / "full-cpu" / runs.SUMMARY).read_text())
+    (tmp_path / runs.SUMMARY).write_text(json.dumps({**data, "schema": 99}))
+    with pytest.raises(ValueError, match=r"summary.json: schema 99: this ablate reads 1 and 2; upgrade ablate"):
+        runs.load_summary(tmp_path)
+    (tmp_path / runs.SUMMARY).write_text(json.dumps({k: v for k, v in data.items() if k != "identity"}))
+    with pytest.raises(ValueError, match=r"summary.json: identity = None: expected dict"):
+        runs.load_summary(tmp_path)

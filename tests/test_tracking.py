@@ -62,7 +62,7 @@ def test_main_returns_the_average_rmse_for_a_sweeper_to_minimise(tiny_data, tmp_
     from omegaconf import open_dict
 
     from ablate import runs
-    from ablate.__main__ import main
+    from ablate.cli.train import task as main
 
     cfg = compose_with_hydra(["+experiment=pca", "budget=smoke", *tiny_data])
     with open_dict(cfg):

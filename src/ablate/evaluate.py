@@ -21,17 +21,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import hydra
 import lightning as L
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.config import CONF_DIR, ConfigError, boolean, integer, register_resolvers
+from ablate.config import ConfigError, boolean, integer
 from ablate.runs.identity import data_inputs, evaluation_inputs, external_inputs, identity_hash
 from ablate.runs.schema import Summary
-from ablate.console import quiet_console
-
-register_resolvers()
 
 
 @dataclass
@@ -139,20 +135,3 @@ def evaluate(cfg: DictConfig) -> Summary | None:
         predicted = source.predict(datamodule)
         truth = {n: datamodule.cloud(n).normals[datamodule.eval_indices(n)] for n in datamodule.test_names}
         return run.finish(evaluate_shapes(predicted, truth, datamodule.splits), predicted, datamodule)
-
-
-@hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    from ablate.data.pcpnet import PCPNetFormatError
-    from ablate.runs import RunFolderError
-
-    quiet_console()
-    try:
-        evaluate(cfg)
-    except (ConfigError, RunFolderError, PCPNetFormatError, ValueError, OSError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
-
-
-if __name__ == "__main__":
-    main()

@@ -17,7 +17,8 @@ from lightning.pytorch.loggers import TensorBoardLogger
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.config import ConfigError, boolean, integer, validate, validate_driving
+from ablate.checks import validate, validate_driving
+from ablate.config import ConfigError, boolean, integer
 from ablate.data.benchmark import benchmark_record, ensure_benchmark
 from ablate.evaluation import evaluate_shapes
 from ablate.lit import NormalEstimationModule, gather_predictions, predict_all
@@ -42,7 +43,16 @@ def run_experiment(cfg: DictConfig, run_dir: Path, choices: Mapping[str, str],
     run_dir = Path(run_dir)
     inputs = identity_inputs(cfg)
     validate_driving(cfg)
+    threads = torch.get_num_threads()
     pin_threads(cfg)
+    try:
+        return _run(cfg, run_dir, inputs, choices, launch_files)
+    finally:
+        torch.set_num_threads(threads)  # a library caller's setting, as it was
+
+
+def _run(cfg: DictConfig, run_dir: Path, inputs: dict, choices: Mapping[str, str],
+         launch_files: Mapping[str, str] | None) -> Summary | None:
     if rank_zero_only.rank != 0:
         # A process of a multi-device run other than the first (started by Lightning, or by the
         # cluster): it trains and predicts its share beside rank 0, which holds the run folder

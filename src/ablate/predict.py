@@ -8,23 +8,16 @@ patches taken along the cloud's Morton order, so memory does not grow with the c
 
 from __future__ import annotations
 
-import logging
-import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
-import hydra
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from ablate.config import CONF_DIR, ConfigError, boolean, integer, register_resolvers
-from ablate.console import quiet_console
+from ablate.checks import jet_order
+from ablate.config import ConfigError, boolean, integer
 
-register_resolvers()
-log = logging.getLogger("ablate.predict")
 MAX_CHUNK = 4096  # patches per batch: about 2.5 GB each, one batch in flight per thread
 
 
@@ -125,33 +118,9 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarra
     if cfg.method not in ("pca", "jet"):
         raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
     integer(cfg, "neighbors", 1)
-    if not 1 <= integer(cfg, "jet_order", 1) <= 4:
-        raise ConfigError(f"jet_order={cfg.jet_order}: the jet order must be 1, 2, 3 or 4")
+    jet_order(cfg)
     if cfg.neighbors + 1 > len(points):
         raise ConfigError(f"neighbors={cfg.neighbors}: the cloud has only {len(points)} points")
     normals = estimate_normals(points, cfg.method, neighbors=cfg.neighbors, order=cfg.jet_order)
     return normals, f"{cfg.method} with {cfg.neighbors} neighbours" + (
         f", order {cfg.jet_order}" if cfg.method == "jet" else "")
-
-
-@hydra.main(config_path=str(CONF_DIR), config_name="predict", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    from ablate.data.clouds import CloudFormatError, write_normals
-    from ablate.runs import RunFolderError
-
-    quiet_console()
-    start = time.perf_counter()
-    try:
-        points, normals, source = predict(cfg)
-        write_normals(Path(cfg.output), points, normals)
-    except (ConfigError, CloudFormatError, RunFolderError, OSError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
-    except KeyboardInterrupt:
-        print(f"interrupted: {cfg.output} was not written", file=sys.stderr)
-        sys.exit(130)
-    log.info("%d normals from %s -> %s (%.1f s)", len(points), source, cfg.output, time.perf_counter() - start)
-
-
-if __name__ == "__main__":
-    main()

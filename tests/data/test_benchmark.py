@@ -151,7 +151,7 @@ def test_a_bad_mesh_is_refused_before_any_cloud_is_written(tmp_path):
 
 
 def run_build(*overrides: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ablate.build", *overrides], cwd=REPO, capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "ablate", "build", *overrides], cwd=REPO, capture_output=True, text=True, timeout=120)
 
 
 def test_build_cli(tmp_path):

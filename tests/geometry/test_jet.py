@@ -39,7 +39,7 @@ def _angle(a, b):
 def test_num_coefficients():
     assert [num_coefficients(n) for n in (1, 2, 3, 4)] == [3, 6, 10, 15]
     for bad in (0, 5):
-        with pytest.raises(ValueError, match=f"jet order must be 1-4, got {bad}"):
+        with pytest.raises(ValueError, match=f"jet order must be 1, 2, 3 or 4, got {bad!r}"):
             num_coefficients(bad)
 
 

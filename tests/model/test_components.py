@@ -78,7 +78,7 @@ def test_pointwise_update_matches_a_per_point_loop(m, quadric_patches):
 
 
 def test_jet_fitter_validates_order_and_wraps_fit_jet(quadric_patches):
-    with pytest.raises(ValueError, match="jet order must be 1-4, got 5"):
+    with pytest.raises(ValueError, match="jet order must be 1, 2, 3 or 4, got 5"):
         JetFitter(5)
     p, w = quadric_patches(3, 30), torch.rand(3, 30)
     normal, point_normals = JetFitter(2)(p, w)

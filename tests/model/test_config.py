@@ -7,7 +7,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
-from ablate.config import register_resolvers
+from ablate.resolvers import register_resolvers
 from ablate.model import DeepFitLoss, NormalEstimator, build_estimator
 from ablate.model.fit import PCAFitter
 

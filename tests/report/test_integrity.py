@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from ablate.report import build_report
-from ablate.report.__main__ import main
+from ablate.cli.report import main
 from ablate.report.collect import SPLITS, collect_status
 
 from runfolders import write_run
@@ -68,7 +68,7 @@ def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path,
     cut.write_text("".join(lines)[:-7])  # inside the last line
     assert main(["--from-csv", str(cut), "--out", str(tmp_path / "a")]) == 2
     assert capsys.readouterr().err.strip() == (
-        f"ablate.report: {cut}: the last line is incomplete (the file was truncated); rebuild it from the run folders")
+        f"error: {cut}: the last line is incomplete (the file was truncated); rebuild it from the run folders")
 
     for keep, runs_left in ((len(lines) - 3, 2), (9, 1)):  # at a line boundary, in the second run or the only one
         cut.write_text("".join(lines[:keep]))

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from ablate.report import build_report
-from ablate.report.__main__ import main
+from ablate.cli.report import main
 from ablate.report.spec import TableConfig
 from ablate.report.tables import (AVERAGE, IMPROVEMENT, MISSING, PAPER_PREFIX, format_cell,
                                   improvement, paired_test)
@@ -145,4 +145,4 @@ def test_cli(runs, tmp_path, capsys):
     assert main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "empty_out")]) == 0
     assert "no run folders or results found in" in capsys.readouterr().err
     assert main(["--runs", str(tmp_path / "nope")]) == 2
-    assert capsys.readouterr().err.strip() == f"ablate.report: {tmp_path / 'nope'} does not exist"
+    assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'nope'} does not exist"

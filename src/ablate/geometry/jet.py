@@ -40,10 +40,19 @@ _RIDGE_ABS = 1e-300
 _H_FLOOR = 1e-12
 
 
+ORDERS = (1, 2, 3, 4)  # the jet orders the fit implements
+
+
+def check_order(order: int) -> int:
+    """``order`` if it is a jet order the fit implements, else ValueError."""
+    if order not in ORDERS:
+        raise ValueError(f"jet order must be 1, 2, 3 or 4, got {order!r}")
+    return order
+
+
 def num_coefficients(order: int) -> int:
     """Number of coefficients N_n = (n+1)(n+2)/2 of an n-jet, n in 1..4."""
-    if not 1 <= order <= 4:
-        raise ValueError(f"jet order must be 1-4, got {order}")
+    order = check_order(order)
     return (order + 1) * (order + 2) // 2
 
 

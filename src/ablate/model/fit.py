@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ablate.geometry.jet import FALLBACK_COUNT, FALLBACK_WEIGHT, fit_jet
+from ablate.geometry.jet import FALLBACK_COUNT, FALLBACK_WEIGHT, check_order, fit_jet
 from ablate.geometry.pca import pca_normals
 
 
@@ -19,9 +19,7 @@ class JetFitter(nn.Module):
 
     def __init__(self, order: int, fallback_count: int = FALLBACK_COUNT, fallback_weight: float = FALLBACK_WEIGHT):
         super().__init__()
-        if order not in (1, 2, 3, 4):
-            raise ValueError(f"jet order must be 1-4, got {order}")
-        self.order, self.fallback_count, self.fallback_weight = order, fallback_count, fallback_weight
+        self.order, self.fallback_count, self.fallback_weight = check_order(order), fallback_count, fallback_weight
 
     def forward(self, points: torch.Tensor, weights: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         fit = fit_jet(points, weights, self.order, self.fallback_count, self.fallback_weight)

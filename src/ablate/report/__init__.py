@@ -1,6 +1,6 @@
 """Build the tables of ``conf/table/*.yaml`` from run folders: collect, tabulate, render.
 
-:func:`build_report` is what ``python -m ablate.report`` runs; the pieces live in
+:func:`build_report` is what ``ablate report`` runs; the pieces live in
 ``collect`` (run folders -> DataFrames), ``spec`` (table files -> TableSpecs and column
 selectors), ``tables`` (cell numbers), ``render`` (Markdown / LaTeX / CSV files) and
 ``figures`` (a plot per table).

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.runs.folder import RunFolderError, check_metrics, read_metrics
-from ablate.runs.identity import benchmark_id, flat_settings, identity_hash, selected_choices
-from ablate.runs.schema import LAUNCH_DIR, METRICS, METRICS_CSV, SHAPE_COLUMNS, SPLIT_LABELS, SPLITS, SUMMARY, Summary, load_summary
+from ablate.runs.folder import RunFolderError, check_metrics, read_state
+from ablate.runs.identity import benchmark_id, selected_choices
+from ablate.runs.schema import LAUNCH_DIR, METRICS, METRICS_CSV, SHAPE_COLUMNS, SPLIT_LABELS, SPLITS, SUMMARY, Summary
 
 __all__ = ["METRICS", "SPLITS", "SPLIT_LABELS", "load_runs", "read_results_csv", "canonical"]
 # run_shapes: the rows the run's metrics.csv holds (one per test shape), so that a results.csv
@@ -98,52 +98,16 @@ def selection_columns(summary: Summary) -> dict[str, str]:
             **{key: canonical(value) for key, value in summary.settings.items()}}
 
 
-def _read_summary(run_dir: Path) -> tuple[Summary | None, str, str | None]:
-    """(summary, status, error) of a run folder; unreadable summaries are 'malformed'."""
-    if not (run_dir / SUMMARY).exists():
-        return None, "no summary", f"{SUMMARY} missing (run killed or still starting)"
-    try:
-        summary = load_summary(run_dir)
-    except ValueError as exc:
-        return None, "malformed", f"{SUMMARY} unreadable: {exc}"
-    return summary, summary.status, summary.error
-
-
 def read_run(run_dir: Path, runs_dir: Path) -> tuple[dict, pd.DataFrame | None]:
-    """Status record of one run folder and, for a complete run, its per-shape results."""
-    summary, status, error = _read_summary(run_dir)
-    record = {**_config(summary, str(run_dir.relative_to(runs_dir))), "status": status,
-              "error": error}
-    if summary is None or not summary.complete:
-        return record, None
-    edited = _inconsistency(summary)
-    if edited:
-        record.update(status="malformed", error=f"summary.json edited or damaged: {edited}; run it again (force=true)")
-        return record, None
-    try:
-        metrics = read_metrics(run_dir, summary)
-    except RunFolderError as exc:
-        record.update(status="malformed", error=f"complete but unusable: {exc}")
+    """Status record of one run folder and, for a complete intact run, its per-shape results."""
+    state = read_state(run_dir)
+    record = {**_config(state.summary, str(run_dir.relative_to(runs_dir))), "status": state.status,
+              "error": state.error}
+    if state.metrics is None:
         return record, None
     config = {key: record[key] for key in CONFIG_COLUMNS}
-    selection = selection_columns(summary)
-    return record, metrics.assign(**config, **selection)[[*CONFIG_COLUMNS, *selection, *SHAPE_COLUMNS]]
-
-
-def _inconsistency(summary: Summary) -> str | None:
-    """What in a complete run's summary disagrees with its recorded identity, if anything.
-
-    The identity hash, the settings a table selects by and the seed are all recorded from one
-    source, the identity inputs: an edit to any of them alone shows here.
-    """
-    identity = summary.identity
-    if identity_hash(identity) != summary.config_hash:
-        return f"its identity inputs do not hash to its config_hash {summary.config_hash}"
-    if flat_settings(identity) != summary.settings:
-        return "its settings are not those of its identity inputs"
-    if identity.get("learned") and identity.get("seed") != summary.seed:
-        return f"its seed {summary.seed} is not its identity's {identity.get('seed')}"
-    return None
+    selection = selection_columns(state.summary)
+    return record, state.metrics.assign(**config, **selection)[[*CONFIG_COLUMNS, *selection, *SHAPE_COLUMNS]]
 
 
 def load_runs(runs_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:

@@ -20,7 +20,8 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ablate.config import CONF_DIR, ConfigError, register_resolvers
+from ablate.config import CONF_DIR, ConfigError
+from ablate.resolvers import register_resolvers
 from ablate.runs.identity import EXTERNAL_DIGEST, external_inputs, flat_settings, identity_inputs, selected_choices
 
 from .collect import SPLITS, canonical

@@ -11,10 +11,12 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import logging
 import os
 import platform
 import shutil
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +26,8 @@ import pandas as pd
 
 from .atomic import atomic_write_bytes, atomic_write_text
 from .provenance import now
-from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, read_summary, write_summary
+from .identity import flat_settings, identity_hash
+from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, load_summary, read_summary, write_summary
 
 
 class RunFolderError(RuntimeError):
@@ -111,6 +114,61 @@ def check_metrics(frame: pd.DataFrame, source: str) -> pd.DataFrame:
     return frame
 
 
+# ----------------------------------------------------------------------------- what a folder holds
+
+
+def inconsistency(summary: Summary) -> str | None:
+    """What in a summary disagrees with its recorded identity, if anything.
+
+    The identity hash, the settings a table selects by and the seed are all recorded from one
+    source, the identity inputs: an edit to any of them alone shows here.
+    """
+    identity = summary.identity
+    if identity_hash(identity) != summary.config_hash:
+        return f"its identity inputs do not hash to its config_hash {summary.config_hash}"
+    if flat_settings(identity) != summary.settings:
+        return "its settings are not those of its identity inputs"
+    if identity.get("learned") and identity.get("seed") != summary.seed:
+        return f"its seed {summary.seed} is not its identity's {identity.get('seed')}"
+    return None
+
+
+@dataclass
+class RunState:
+    """What one run folder holds: its summary (None if missing or unreadable), its status and
+    error as listed, and the per-shape metrics of a complete, intact run (else None)."""
+
+    summary: Summary | None
+    status: str
+    error: str | None
+    metrics: pd.DataFrame | None
+
+
+def read_state(run_dir: Path) -> RunState:
+    """The :class:`RunState` of a run folder; never raises for a bad run (its status says it).
+
+    A complete run whose summary disagrees with its identity, or whose metrics.csv is not the
+    file it wrote, is ``malformed``: its numbers are never used (the report, ``ablate runs``).
+    """
+    run_dir = Path(run_dir)
+    if not (run_dir / SUMMARY).exists():
+        return RunState(None, "no summary", f"{SUMMARY} missing (run killed or still starting)", None)
+    try:
+        summary = load_summary(run_dir)
+    except ValueError as err:
+        return RunState(None, "malformed", f"{SUMMARY} unreadable: {err}", None)
+    if not summary.complete:
+        return RunState(summary, summary.status, summary.error, None)
+    edited = inconsistency(summary)
+    if edited:
+        return RunState(summary, "malformed", f"summary.json edited or damaged: {edited}; run it again (force=true)", None)
+    try:
+        metrics = read_metrics(run_dir, summary)
+    except RunFolderError as err:
+        return RunState(summary, "malformed", f"complete but unusable: {err}", None)
+    return RunState(summary, "complete", summary.error, metrics)
+
+
 # ----------------------------------------------------------------------------- the folder
 
 
@@ -185,11 +243,15 @@ class RunFolder:
 
     def clear(self) -> None:
         """Remove every entry of the folder but the lock this process holds (a symlink is removed,
-        never followed)."""
+        never followed). A log file this process is writing (Hydra's job log) is emptied instead:
+        removed, the new run's log would go to a file nobody can open."""
+        logging_now = {Path(h.baseFilename) for h in logging.getLogger().handlers if isinstance(h, logging.FileHandler)}
         for entry in self.path.iterdir():
             if entry.name in (LOCK, OWNER):
                 continue
-            if entry.is_dir() and not entry.is_symlink():
+            if entry.absolute() in logging_now and not entry.is_symlink():
+                os.truncate(entry, 0)
+            elif entry.is_dir() and not entry.is_symlink():
                 shutil.rmtree(entry)
             else:
                 entry.unlink()

@@ -1,4 +1,4 @@
-"""``python -m ablate.report``: build the tables of conf/table/ from run folders (and/or a results.csv).
+"""``ablate report``: build the tables of conf/table/ from run folders (and/or a results.csv).
 
 One report covers one benchmark (data name) and one budget. Without --data/--budget and with
 several present, the pair with the most run folders is reported and the summary says so; run
@@ -12,13 +12,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import pandas as pd
-
-from . import build_report
+from ablate.cli import guarded
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="python -m ablate.report", description=__doc__)
+    parser = argparse.ArgumentParser(prog="ablate report", description=__doc__)
     parser.add_argument("--runs", type=Path, default=None,
                         help="folder holding the run folders, searched recursively (default: runs, "
                              "unless --from-csv is given)")
@@ -39,31 +37,30 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     """Exit status: 0 all used runs intact, 1 runs left out as malformed (listed), 2 input refused."""
+    import pandas as pd
+
+    from ablate.report import build_report
+
     args = parse_args(argv)
     runs = args.runs if args.runs is not None or args.from_csv is not None else Path("runs")
-    for source in (runs, args.from_csv):
-        if source is not None and not source.exists():
-            return refuse(f"{source} does not exist")
-    try:
-        report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
-                              args.config_dir, args.override, args.note)
-    except (OSError, ValueError, pd.errors.ParserError) as exc:  # an unusable results.csv or table file
-        return refuse(str(exc))
-    print(report.summary())
-    if not report.runs:
-        print(f"ablate.report: no run folders or results found in {', '.join(str(x) for x in (runs, args.from_csv) if x)}; "
-              "the tables are empty (is --runs the folder the sweeps wrote to?)", file=sys.stderr)
-    if report.malformed:
-        print(f"ablate.report: {report.malformed} run(s) left out: their results failed the integrity "
-              "checks (listed above); run them again", file=sys.stderr)
-        return 1
-    return 0
 
+    def body() -> int:
+        for source in (runs, args.from_csv):
+            if source is not None and not source.exists():
+                raise FileNotFoundError(f"{source} does not exist")
+        try:
+            report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
+                                  args.config_dir, args.override, args.note)
+        except pd.errors.ParserError as exc:  # an unusable results.csv
+            raise ValueError(str(exc)) from None
+        print(report.summary())
+        if not report.runs:
+            print(f"ablate report: no run folders or results found in {', '.join(str(x) for x in (runs, args.from_csv) if x)}; "
+                  "the tables are empty (is --runs the folder the sweeps wrote to?)", file=sys.stderr)
+        if report.malformed:
+            print(f"ablate report: {report.malformed} run(s) left out: their results failed the integrity "
+                  "checks (listed above); run them again", file=sys.stderr)
+            return 1
+        return 0
 
-def refuse(message: str) -> int:
-    print(f"ablate.report: {message}", file=sys.stderr)
-    return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return guarded(body)

@@ -1,0 +1,98 @@
+"""The checks of a composed run config, made before any work: one-line errors naming the key."""
+
+from __future__ import annotations
+
+from omegaconf import DictConfig, OmegaConf
+
+from ablate.config import ConfigError, choice, integer, number
+from ablate.data.datamodule import DRAWS
+from ablate.geometry.jet import ORDERS
+from ablate.model.backbone import STN_INITS
+from ablate.model.losses import NEIGHBOR_TARGETS, TRANSFORM_FORMS
+
+
+def jet_order(cfg: DictConfig, key: str = "jet_order") -> int:
+    """``cfg[key]`` as a jet order (1, 2, 3 or 4), or a ConfigError naming the key."""
+    order = integer(cfg, key, hint=" (the jet order: 1, 2, 3 or 4)")
+    if order not in ORDERS:
+        raise ConfigError(f"{key}={order}: the jet order must be 1, 2, 3 or 4")
+    return order
+
+
+# The settings of ablate's own components, checked when a config uses that component (a user's
+# own component with keys of the same names is left to its own checks).
+_LOSS_WEIGHTS = ("alpha1", "alpha2", "center", "consistency", "log_weight", "point_transform", "feature_transform")
+
+
+def _check_components(cfg: DictConfig) -> None:
+    def uses(group: str, target: str) -> bool:
+        return OmegaConf.select(cfg, f"{group}._target_") == target
+
+    if uses("loss", "ablate.model.losses.DeepFitLoss"):
+        for key in _LOSS_WEIGHTS:
+            if key in cfg.loss:
+                number(cfg, f"loss.{key}")
+        for key, allowed in (("neighbor_target", NEIGHBOR_TARGETS), ("transform_form", TRANSFORM_FORMS)):
+            if key in cfg.loss:
+                choice(cfg, f"loss.{key}", allowed)
+    if uses("backbone", "ablate.model.backbone.PointNetBackbone") and "stn_init" in cfg.backbone:
+        choice(cfg, "backbone.stn_init", STN_INITS)
+    if uses("fit", "ablate.model.fit.JetFitter"):
+        if "fallback_count" in cfg.fit:
+            integer(cfg, "fit.fallback_count", 0, hint=" (weights above fallback_weight needed to keep them)")
+        if "fallback_weight" in cfg.fit:
+            number(cfg, "fit.fallback_weight")
+    if "weight_decay" in (cfg.get("optimizer") or {}):
+        number(cfg, "optimizer.weight_decay")
+    if "draws" in cfg.datamodule:
+        choice(cfg, "datamodule.draws", DRAWS)
+
+
+def validate_driving(cfg: DictConfig) -> None:
+    """The settings that drive a run without changing its result (not in its identity), checked
+    before a complete run is skipped, so that a bad one is never accepted quietly."""
+    import torch
+
+    integer(cfg, "datamodule.num_workers", 0, hint=" (0: patches made in the main process)")
+    device = OmegaConf.select(cfg, "datamodule.device")
+    if device in (None, "auto"):
+        return
+    try:
+        kind = torch.device(device).type
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"datamodule.device={device!r}: expected null, auto or a torch device (cpu, cuda, cuda:1)") from None
+    if kind == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"datamodule.device={device}: this machine has no CUDA device; use null or auto")
+
+
+def validate(cfg: DictConfig) -> None:
+    """Checks that need no data; data-dependent checks happen where the data is read.
+
+    The keys a user sets are checked before the values derived from them, so an error names
+    what was typed (``neighbors=-5``, not the ``points_per_patch=-4`` computed from it).
+    """
+    jet_order(cfg)
+    if not cfg.learned:
+        integer(cfg, "neighbors", 1, hint=" (neighbours besides the query point)")
+    r = integer(cfg, "points_per_patch", 2, hint=" (a patch needs at least 2 points)")
+    if cfg.selection.get("k") is not None:
+        k = integer(cfg, "k", 1, hint=f" (top-k keeps 1..points_per_patch={r} points)")
+        if k > r:
+            raise ConfigError(f"k={k} is larger than points_per_patch={r}: top-k keeps 1..{r} points")
+    every = OmegaConf.select(cfg, "checkpoint.every_n_train_steps")
+    if every is not None:
+        integer(cfg, "checkpoint.every_n_train_steps", 1, hint=" or null (checkpoints at epoch ends only)")
+    if cfg.learned:
+        if integer(cfg, "seed", 0) >= 2**32:
+            raise ConfigError(f"seed={cfg.seed}: expected an integer in [0, 2**32)")
+        width = OmegaConf.select(cfg, "backbone.width")
+        if isinstance(width, bool) or not isinstance(width, (int, float)) or not width > 0:
+            raise ConfigError(f"backbone.width={width!r}: expected a number > 0 (the scale of every hidden layer)")
+        integer(cfg, "train_scale", 1, hint=" (the budget's epochs and LR milestones times this)")
+        integer(cfg, "trainer.max_epochs", 1)
+        integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
+        integer(cfg, "datamodule.patches_per_shape", 1)
+        _check_components(cfg)
+    eval_points = OmegaConf.select(cfg, "datamodule.eval_points")
+    if eval_points is not None:
+        integer(cfg, "datamodule.eval_points", 1, hint=" or null (every .pidx point)")

@@ -1,0 +1,41 @@
+"""``ablate predict run=RUN_DIR input=FILE output=FILE`` (or ``method=pca|jet``): a normal for every
+point of a cloud (ablate.predict)."""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from ablate.cli import guarded
+from ablate.config import CONF_DIR
+
+log = logging.getLogger("ablate.predict")
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="predict", version_base="1.3")
+def task(cfg: DictConfig) -> None:
+    from ablate.console import quiet_console
+    from ablate.data.clouds import write_normals
+    from ablate.predict import predict
+
+    quiet_console()
+    start = time.perf_counter()
+
+    def body() -> None:
+        points, normals, source = predict(cfg)
+        write_normals(Path(cfg.output), points, normals)
+        log.info("%d normals from %s -> %s (%.1f s)", len(points), source, cfg.output, time.perf_counter() - start)
+
+    code = guarded(body, interrupted=f"interrupted: {cfg.output} was not written")
+    if code:
+        sys.exit(code)
+
+
+def main(argv: list[str]) -> int:
+    task()
+    return 0

@@ -1,0 +1,31 @@
+"""The OmegaConf resolvers the configs in conf/ use; registered by each command when it starts
+(ablate.cli.prepare_process) and by whatever composes the configs itself (the report, tests)."""
+
+from __future__ import annotations
+
+from omegaconf import DictConfig, OmegaConf
+
+from ablate.config import ConfigError
+from ablate.runs.identity import run_id
+
+
+def register_resolvers() -> None:
+    # plus: classic baselines fit the query point and its `neighbors` (CGAL's k), so r = k + 1.
+    OmegaConf.register_new_resolver("plus", lambda a, b: a + b, replace=True)
+    # times: a budget's epochs and LR milestones scaled by train_scale (Table 7's 1x, 4x, 16x).
+    OmegaConf.register_new_resolver("times", lambda a, b: a * b, replace=True)
+    # csv: a list override such as seeds=[0,1,2] becomes the sweep values "0,1,2".
+    OmegaConf.register_new_resolver("csv", lambda xs: ",".join(str(x) for x in xs), replace=True)
+    # run_id: the identity hash of the whole config, for the run folder's name (ablate/runs/identity.py).
+    OmegaConf.register_new_resolver("run_id", _run_id, replace=True)
+
+
+def _run_id(*, _root_: DictConfig) -> str:
+    try:
+        return run_id(_root_)
+    except ConfigError:
+        # Raised here, Hydra would print a traceback; the runner computes the identity again and
+        # reports the same error in one line.
+        return "invalid"
+
+
