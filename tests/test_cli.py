@@ -63,10 +63,12 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
                     f"hydra.sweep.dir={sweep}")
     # Every job ran; the exit status says that one did not finish, and a line says which.
     assert result.returncode == 1, result.stderr
-    assert [line for line in result.stderr.splitlines() if line.startswith("1 of 2 runs of the sweep did not finish (")]
     # Folder names: the readable part, then the identity hash.
-    statuses = {p.parent.name.rsplit("-", 1)[0]: runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY)}
-    assert statuses == {"n18-o2": "complete", "n18-o7": "failed"}
+    statuses = {p.parent: runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY)}
+    assert {folder.name.rsplit("-", 1)[0]: status for folder, status in statuses.items()} == {"n18-o2": "complete", "n18-o7": "failed"}
+    failed = next(folder for folder, status in statuses.items() if status == "failed")
+    # The line names the failed run's folder, not the working directory.
+    assert f"1 of 2 runs of the sweep did not finish ({failed}); " in result.stderr
 
     report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), module="ablate report")
     assert report.returncode == 0, report.stderr

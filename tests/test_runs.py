@@ -16,15 +16,15 @@ from ablate.runs.atomic import atomic_write_text
 
 def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
     target = tmp_path / "summary.json"
-    runs.atomic_write_json(target, {"status": "complete"})
+    runs.atomic_write_text(target, "complete")
 
     def broken_replace(src, dst):
         raise OSError("disk full")
 
     monkeypatch.setattr(os, "replace", broken_replace)  # used by ablate.runs.atomic
     with pytest.raises(OSError):
-        runs.atomic_write_json(target, {"status": "half"})
-    assert runs.read_json(target) == {"status": "complete"}
+        runs.atomic_write_text(target, "half")
+    assert target.read_text() == "complete"
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]  # no temp file left behind
 
 

@@ -6,6 +6,9 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+# The config groups an estimator is built from, one per component (conf/<group>/, ablate/model/<group>.py).
+COMPONENT_GROUPS = ("backbone", "weighting", "selection", "update", "fit")
+
 # The configs every command composes (python -m ablate, the sweeps, the report).
 CONF_DIR = Path(__file__).parent / "conf"  # the top-level conf/ (a link to it in a checkout)
 

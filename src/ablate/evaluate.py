@@ -23,7 +23,7 @@ from pathlib import Path
 
 import lightning as L
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from ablate.config import ConfigError, boolean, integer
 from ablate.runs.identity import data_inputs, evaluation_inputs, external_inputs, identity_hash

@@ -23,10 +23,11 @@ SHAPES = ("a", "b")
 def write_run(root: Path, rel: str, overrides: list[str], seed: int, level: float,
               pgp: float = 0.5, status: str = "complete", error: str | None = None,
               data: str = "meshes", budget: str = "cpu", spread: float = 0.1,
-              splits: tuple[str, ...] = SPLITS) -> Path:
+              splits: tuple[str, ...] = SPLITS, git_commit: str | None = "c0ffee") -> Path:
     """Write one run folder of `python -m ablate OVERRIDES data=DATA budget=BUDGET seed=SEED`,
     recording its choices and settings as the runner does; every split's mean RMSE is
-    ``level``, every PGP is ``pgp``."""
+    ``level``, every PGP is ``pgp``; ``git_commit`` as the runner records it (None: outside git,
+    "...+dirty": uncommitted changes)."""
     run = root / rel
     run.mkdir(parents=True)
     cfg, choices = compose_run([f"data={'meshes' if data == 'other' else data}", f"budget={budget}",
@@ -34,7 +35,7 @@ def write_run(root: Path, rel: str, overrides: list[str], seed: int, level: floa
     inputs = identity_inputs(cfg)
     summary = {
         "status": status, "error": error, "experiment": cfg.name,
-        "config_hash": identity_hash(inputs), "identity": inputs, "git_commit": "c0ffee", "seed": seed,
+        "config_hash": identity_hash(inputs), "identity": inputs, "git_commit": git_commit, "seed": seed,
         "started": "2025-01-01T00:00:00", "finished": "2025-01-01T01:00:00", "machine": {},
         "budget": budget, "data": {"name": data, "root": "/data", "builder_version": "1",
                                    "seed": 0},

@@ -10,6 +10,7 @@ import torch
 from hydra.utils import instantiate
 from torch import nn
 
+from ablate.config import COMPONENT_GROUPS
 from ablate.model.precision import full_precision
 from ablate.model.update import NoUpdate, take_rows
 from ablate.model.weighting import UniformWeighting
@@ -43,7 +44,6 @@ class EstimatorOutput:
     updated_points: torch.Tensor | None
 
 
-PARTS = ("backbone", "weighting", "selection", "update", "fit")  # the config groups of an estimator
 
 
 def _build(part: nn.Module | Callable[..., nn.Module], **dims) -> nn.Module:
@@ -127,4 +127,4 @@ class NormalEstimator(nn.Module):
 def build_estimator(cfg) -> NormalEstimator:
     """The estimator a composed config describes (its backbone/weighting/selection/update/fit groups)."""
     # Item access: ``cfg.update`` would be the mapping's update() method, not the group.
-    return NormalEstimator(**{part: instantiate(cfg[part]) for part in PARTS})
+    return NormalEstimator(**{part: instantiate(cfg[part]) for part in COMPONENT_GROUPS})

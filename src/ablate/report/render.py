@@ -23,6 +23,11 @@ _LATEX_MARKS = {"±": r"$\pm$", "—": "---", "–": "--", "σ": r"$\sigma$"}
 # gives its natural width as \width): the LaTeX preamble needs \usepackage{booktabs,graphicx}.
 _FIT_BEGIN = "\\resizebox{\\ifdim\\width>\\linewidth\\linewidth\\else\\width\\fi}{!}{%\n"
 _FIT_END = "}\n"
+# A column label's mark when a run its cells took cannot be traced to committed code: no commit
+# recorded (trained outside git), or a tree with uncommitted changes (``ablate.runs.git_commit``).
+NO_COMMIT, DIRTY = "\u2020", "\u2021"  # †, ‡
+DIRTY_SUFFIX = "+dirty"
+_LATEX_COLUMN_MARKS = {NO_COMMIT: r"$^\dagger$", DIRTY: r"$^\ddagger$"}
 # Captions are not table cells, so Styler does not escape them; these are the characters the
 # captions can hold that LaTeX would misread.
 _CAPTION_ESCAPES = {"%": r"\%", "&": r"\&", "_": r"\_", "#": r"\#"}
@@ -48,6 +53,17 @@ def _values(frame: pd.DataFrame, column: str) -> str:
     return ", ".join(values) if values else "unknown"
 
 
+def _commits(runs: pd.DataFrame) -> pd.Series:
+    """The git_commit of each row as text, '' where none was recorded (None from a run folder,
+    NaN from a results.csv); astype: an empty column may be float, which has no .str."""
+    return runs["git_commit"].map(lambda commit: commit if isinstance(commit, str) else "").astype(str)
+
+
+def _run_lines(runs: pd.DataFrame, counted: str) -> list[str]:
+    """The Seeds, Runs and Run commits lines of some runs (any rows of them)."""
+    return [f"Seeds: {_values(runs, 'seed')}", f"Runs: {counted}", f"Run commits: {_values(runs, 'git_commit')}"]
+
+
 def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: str | None
                ) -> Provenance:
     """Provenance of a report built from ``results`` (complete runs) and ``status`` (all)."""
@@ -56,9 +72,7 @@ def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: s
         f"Data: {_values(results, 'data')} (builder version {_values(results, 'builder_version')}, "
         f"data seed {_values(results, 'data_seed')})",
         f"Budget: {_values(results, 'budget')}",
-        f"Seeds: {_values(results, 'seed')}",
-        f"Runs: {results['run_dir'].nunique()} complete of {len(status)} run folders",
-        f"Run commits: {_values(results, 'git_commit')}",
+        *_run_lines(results, f"{results['run_dir'].nunique()} complete of {len(status)} run folders"),
         f"Report built at commit {git_commit(Path(__file__).parent) or 'unknown'} on "
         f"{datetime.now(timezone.utc).isoformat(timespec='seconds')}",
     ]
@@ -68,15 +82,58 @@ def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: s
     return Provenance(lines, status[columns].sort_values("run_dir"))
 
 
+def table_provenance(prov: Provenance, result: TableResult) -> list[str]:
+    """The report's provenance lines, with Seeds, Runs and Run commits of the runs this table's
+    cells took: a two-seed table in a three-seed report says so."""
+    runs = result.used.drop_duplicates("run_dir")
+    none = int(_commits(runs).eq("").sum())
+    own = _run_lines(runs, f"{len(runs)} used by this table's cells")
+    if none:
+        own[-1] += f" ({none} recorded no commit)"
+    by_prefix = {line.split(": ", 1)[0]: line for line in own}
+    return [by_prefix.get(line.split(": ", 1)[0], line) for line in prov.lines]
+
+
+def commit_marks(result: TableResult) -> dict[str, str]:
+    """Column label -> NO_COMMIT if a run it took recorded no commit, else DIRTY if one was
+    trained from a dirty tree, else ''. No commit comes first: such a run is traceable to no code
+    at all, a dirty one at least to the commit its changes were made on."""
+    commits = _commits(result.used)
+    none = commits.eq("").groupby(result.used["column"]).any()
+    dirty = commits.str.endswith(DIRTY_SUFFIX).groupby(result.used["column"]).any()
+    return {label: NO_COMMIT if none[label] else DIRTY if dirty[label] else "" for label in none.index}
+
+
+def commit_footnote(result: TableResult) -> str | None:
+    """The line under a table that explains its column marks (None when no column is marked)."""
+    marks = set(commit_marks(result).values())
+    runs = result.used.drop_duplicates("run_dir")
+    commits = _commits(runs)
+    parts = []
+    if NO_COMMIT in marks:
+        parts.append(f"{NO_COMMIT} a run of this column recorded no commit (trained outside git): "
+                     f"{int(commits.eq('').sum())} of the table's {len(runs)} runs")
+    if DIRTY in marks:
+        parts.append(f"{DIRTY} a run of this column was trained from a tree with uncommitted changes: "
+                     f"{int(commits.str.endswith(DIRTY_SUFFIX).sum())} of the table's {len(runs)} runs")
+    return "; ".join(parts) or None
+
+
+def _marked(frame: pd.DataFrame, marks: dict[str, str]) -> pd.DataFrame:
+    return frame.rename(columns=lambda label: label + marks.get(label, ""))
+
+
 def labelled(text: pd.DataFrame) -> pd.DataFrame:
     """Rows named as in the paper (split codes -> "Low noise (σ=0.00125)", ...)."""
     return text.rename(index=SPLIT_LABELS)
 
 
-def to_latex(text: pd.DataFrame, bold: pd.DataFrame | None, caption: str, label: str) -> str:
-    """A booktabs table float of display strings, bold where ``bold`` is True, at most as wide as the text."""
+def to_latex(text: pd.DataFrame, bold: pd.DataFrame | None, caption: str, label: str,
+             footnote: str | None = None) -> str:
+    """A booktabs table float of display strings, bold where ``bold`` is True, at most as wide as
+    the text, with ``footnote`` (a line explaining column marks) below the tabular."""
     styler = text.style.format(_latex_marks, escape="latex").format_index(_latex_marks, escape="latex", axis=0)
-    styler = styler.format_index(escape="latex", axis=1)
+    styler = styler.format_index(lambda v: _replace(v, _LATEX_COLUMN_MARKS), escape="latex", axis=1)
     if bold is not None:
         styler = styler.apply(lambda _: bold.map(lambda b: "textbf:--rwrap;" if b else ""),
                               axis=None)
@@ -87,8 +144,12 @@ def to_latex(text: pd.DataFrame, bold: pd.DataFrame | None, caption: str, label:
     latex = styler.to_latex(hrules=True, caption=_replace(caption, _CAPTION_ESCAPES),
                             label=label, position="htbp", position_float="centering",
                             column_format="l" + "r" * text.shape[1])
-    return latex.replace("\\begin{tabular}", _FIT_BEGIN + "\\begin{tabular}").replace(
+    latex = latex.replace("\\begin{tabular}", _FIT_BEGIN + "\\begin{tabular}").replace(
         "\\end{tabular}\n", "\\end{tabular}\n" + _FIT_END)
+    if footnote:
+        note = _replace(_replace(footnote, _CAPTION_ESCAPES), _LATEX_COLUMN_MARKS)
+        latex = latex.replace("\\end{table}", f"\\par\\smallskip{{\\footnotesize {note}\\par}}\n\\end{{table}}")
+    return latex
 
 
 def _replace(value: str, replacements: dict[str, str]) -> str:
@@ -127,13 +188,16 @@ def _list(lines: list[str], empty: str) -> str:
 
 def table_markdown(result: TableResult, prov: Provenance) -> str:
     """The whole Markdown file of one table."""
-    parts = [f"# {result.spec.title}", "", "\n".join(f"> {line}  " for line in prov.lines), "",
+    marks, footnote = commit_marks(result), commit_footnote(result)
+    parts = [f"# {result.spec.title}", "", "\n".join(f"> {line}  " for line in table_provenance(prov, result)), "",
              "Bold: best of our columns per row. Columns prefixed `paper:` are the paper's "
              "reported RMSE, for reference only. Cells: mean ± std over seeds (one seed: the "
              f"value); {PARTIAL} = fewer seeds than the table's ({', '.join(map(str, result.spec.seeds))}); "
              "— = no results.", ""]
     for metric, table in result.metrics.items():
-        parts += [f"## {METRIC_TITLES[metric]}", "", to_markdown(labelled(table.text), labelled(table.bold)), ""]
+        parts += [f"## {METRIC_TITLES[metric]}", "", to_markdown(_marked(labelled(table.text), marks),
+                                                                 _marked(labelled(table.bold), marks)), ""]
+        parts += [footnote, ""] if footnote else []
     if not result.significance.empty:
         parts += ["## Significance (RMSE)", "", SIGNIFICANCE_NOTE, "",
                   significance_text(result.significance).to_markdown(stralign="right", disable_numparse=True), ""]
@@ -144,14 +208,16 @@ def table_markdown(result: TableResult, prov: Provenance) -> str:
 def table_latex(result: TableResult, prov: Provenance) -> str:
     """The whole LaTeX file of one table: a comment block, then one float per metric."""
     spec = result.spec
-    parts = [f"% {spec.title}", "% Preamble: \\usepackage{booktabs,graphicx}", *(f"% {line}" for line in prov.lines),
+    marks, footnote = commit_marks(result), commit_footnote(result)
+    parts = [f"% {spec.title}", "% Preamble: \\usepackage{booktabs,graphicx}",
+             *(f"% {line}" for line in table_provenance(prov, result)),
              *(f"% missing: {line}" for line in result.missing), ""]
     for metric, table in result.metrics.items():
         # The paper's columns get a float of their own, so that ours stay legible on a page.
         ours = [c for c in table.text.columns if not c.startswith(PAPER_PREFIX)]
         paper = [c for c in table.text.columns if c.startswith(PAPER_PREFIX)]
-        parts.append(to_latex(labelled(table.text[ours]), labelled(table.bold[ours]),
-                              f"{spec.title}: {METRIC_TITLES[metric]}", f"tab:{spec.name}-{metric}"))
+        parts.append(to_latex(_marked(labelled(table.text[ours]), marks), _marked(labelled(table.bold[ours]), marks),
+                              f"{spec.title}: {METRIC_TITLES[metric]}", f"tab:{spec.name}-{metric}", footnote))
         if paper:
             reported = labelled(table.text[paper]).rename(columns=lambda c: c[len(PAPER_PREFIX):])
             parts.append(to_latex(reported, None, f"{spec.title}: {METRIC_TITLES[metric]} reported by the paper",
@@ -164,9 +230,9 @@ def table_latex(result: TableResult, prov: Provenance) -> str:
 
 
 def table_csv(result: TableResult) -> pd.DataFrame:
-    """The numbers of every metric of one table, long format."""
-    return pd.concat([t.numbers.assign(metric=m) for m, t in result.metrics.items()],
-                     ignore_index=True)
+    """The numbers of every metric of one table, long format. The labels stay the table file's:
+    they are the keys a reader looks columns up by (the commit marks are in the .md and .tex)."""
+    return pd.concat([t.numbers.assign(metric=m) for m, t in result.metrics.items()], ignore_index=True)
 
 
 def write_table(result: TableResult, prov: Provenance, out: Path) -> list[Path]:

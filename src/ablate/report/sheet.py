@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ablate import figures, runs
+from ablate import runs
 from ablate.data.pcpnet import parse_table, read_shape
 from ablate.evaluation import angle_errors
 

@@ -1,4 +1,5 @@
-"""Table specs read from ``conf/table/NAME.yaml``, and the selector of each column's runs.
+"""Table files composed as the sweep composes them (ablate.table_spec parses them), and the
+selector of each column's runs.
 
 A table file is the one source for its table (its columns, rows, seeds, caption and the paper's
 numbers), read here through Hydra exactly as the sweep composes it. A column's selector is
@@ -11,47 +12,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
-from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ablate.config import CONF_DIR, ConfigError
 from ablate.resolvers import register_resolvers
 from ablate.runs.identity import EXTERNAL_DIGEST, external_inputs, flat_settings, identity_inputs, selected_choices
+from ablate.table_spec import AVERAGE, Column, TableSpec, override_key, table_spec
 
-from .collect import SPLITS, canonical
+from .collect import canonical
 
-AVERAGE = "Average"
-
-
-@dataclass(frozen=True)
-class Column:
-    """One column: its label, the overrides of its run, and what it is compared with."""
-
-    label: str
-    overrides: tuple[str, ...]
-    baseline: str | None = None  # label of the column it is tested against
-    paper: tuple[float, ...] | None = None  # the paper's RMSE: the six splits, then the Average
-    paper_improvement: float | None = None  # the paper's "improv." cell (%), if it prints one
-    external: str | None = None  # another method's results (`ablate evaluate normals_dir=... label=NAME`)
-
-
-@dataclass(frozen=True)
-class TableSpec:
-    """A table: name (file stem), caption, columns, seeds, rows, and the paper's own columns."""
-
-    name: str
-    title: str
-    columns: tuple[Column, ...]
-    seeds: tuple[int, ...] = (0,)
-    rows: tuple[str, ...] = SPLITS  # splits, in order; the Average row follows
-    improvement_row: bool = False
-    references: tuple[Column, ...] = field(default=())  # paper-only columns (no overrides)
+__all__ = ["AVERAGE", "Column", "Selector", "TableConfig", "TableSpec", "override_key", "table_spec"]
 
 
 @dataclass(frozen=True)
@@ -133,99 +109,3 @@ class TableConfig:
 
 # Composed selectors, per process: the config files do not change while a report is built.
 _SELECTORS: dict[tuple, Selector] = {}
-
-
-def table_spec(name: str, cfg) -> TableSpec:
-    """The spec of the table a config composed with ``+table=NAME`` holds (the sweep's and the report's)."""
-    where = f"table/{name}.yaml"
-    node = cfg.get("table")
-    if not OmegaConf.is_config(node):
-        raise ConfigError(f"{where}: expected a `table:` section with title, seeds and columns "
-                          "(and `# @package _global_` as the file's first line)")
-    if "table" in node and "title" not in node:  # a file without the package line lands under table.table
-        raise ConfigError(f"{where}: the file's first line must be `# @package _global_`")
-    try:
-        raw = OmegaConf.to_container(node, resolve=True)
-    except OmegaConfBaseException as err:
-        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
-    return parse_table(name, raw, where)
-
-
-def parse_table(name: str, raw: dict, where: str) -> TableSpec:
-    """A TableSpec from a table file's ``table:`` mapping, or a ConfigError naming the key."""
-    def need(mapping: dict, key: str, kind, at: str):
-        value = mapping.get(key)
-        if not isinstance(value, kind):
-            raise ConfigError(f"{where}: {at}{key} = {value!r}: expected {getattr(kind, '__name__', kind)}")
-        return value
-
-    title = need(raw, "title", str, "table.")
-    seeds = tuple(need(raw, "seeds", list, "table."))
-    if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
-        raise ConfigError(f"{where}: table.seeds = {list(seeds)}: expected a non-empty list of integers >= 0")
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"{where}: table.seeds = {list(seeds)}: a seed appears twice")
-    rows = tuple(str(r) for r in raw.get("rows") or SPLITS)
-    unknown = [r for r in rows if r not in SPLITS]
-    if unknown:
-        raise ConfigError(f"{where}: table.rows: unknown split(s) {unknown}; the splits are {', '.join(SPLITS)}")
-    columns = tuple(_column(c, i, where) for i, c in enumerate(need(raw, "columns", list, "table.")))
-    references = tuple(_column(c, i, where, reference=True)
-                       for i, c in enumerate(raw.get("references") or []))
-    labels = [c.label for c in (*columns, *references)]
-    twice = sorted({label for label in labels if labels.count(label) > 1})
-    if twice:
-        raise ConfigError(f"{where}: column label(s) {twice} appear more than once; labels must be unique")
-    for column in columns:
-        if column.baseline is not None and column.baseline not in {c.label for c in columns}:
-            raise ConfigError(f"{where}: column {column.label!r}: baseline {column.baseline!r} is not a column label")
-        if column.baseline == column.label:
-            raise ConfigError(f"{where}: column {column.label!r} is its own baseline; name another column")
-    if not columns:
-        raise ConfigError(f"{where}: table.columns is empty")
-    return TableSpec(name, title, columns, seeds, rows, bool(raw.get("improvement_row", False)), references)
-
-
-def override_key(override: str) -> str:
-    """The key an override sets: ``+experiment=topk`` -> ``experiment``, ``~k`` -> ``k``."""
-    return str(override).split("=", 1)[0].lstrip("+~")
-
-
-_COLUMN_KEYS = {"label", "overrides", "external", "baseline", "paper", "paper_improvement"}
-
-
-def _column(raw, index: int, where: str, reference: bool = False) -> Column:
-    at = f"table.{'references' if reference else 'columns'}[{index}]"
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: {at} = {raw!r}: expected a mapping with label and overrides")
-    unknown = sorted(set(raw) - (_COLUMN_KEYS - ({"overrides", "baseline", "paper_improvement"} if reference else set())))
-    if unknown:
-        raise ConfigError(f"{where}: {at}: unknown key(s) {unknown}; a column has {', '.join(sorted(_COLUMN_KEYS))}")
-    label = raw.get("label")
-    if not isinstance(label, str) or not label:
-        raise ConfigError(f"{where}: {at}.label = {label!r}: expected a non-empty text")
-    external = raw.get("external")
-    if external is not None and (not isinstance(external, str) or not external or "overrides" in raw):
-        raise ConfigError(f"{where}: {at}.external = {external!r}: expected the label given to ablate evaluate "
-                          "normals_dir=... label=NAME, and no overrides")
-    overrides = [] if external is not None else raw.get("overrides")
-    if not reference and (not isinstance(overrides, list) or not all(isinstance(o, str) and "=" in o for o in overrides)):
-        raise ConfigError(f"{where}: {at}.overrides = {overrides!r}: expected a list of key=value overrides "
-                          "([] for the default run)")
-    for key in ("seed", "table"):
-        if key in {override_key(o) for o in overrides or []}:
-            raise ConfigError(f"{where}: {at}.overrides sets {key}; the table's seeds are table.seeds")
-    paper = raw.get("paper")
-    if paper is not None:
-        if not isinstance(paper, list) or len(paper) != len(SPLITS) + 1 or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in paper):
-            raise ConfigError(f"{where}: {at}.paper = {paper!r}: expected {len(SPLITS) + 1} numbers "
-                              f"(the splits {', '.join(SPLITS)}, then the Average)")
-        paper = tuple(float(v) for v in paper)
-    elif reference:
-        raise ConfigError(f"{where}: {at}.paper: a reference column needs the paper's numbers")
-    improvement = raw.get("paper_improvement")
-    if improvement is not None and (isinstance(improvement, bool) or not isinstance(improvement, (int, float))):
-        raise ConfigError(f"{where}: {at}.paper_improvement = {improvement!r}: expected a number (%)")
-    return Column(label, tuple(overrides or ()), raw.get("baseline"), paper,
-                  None if improvement is None else float(improvement), external)

@@ -33,6 +33,7 @@ LOWER_IS_BETTER = {"rmse": True, "pgp5": False, "pgp10": False}
 METRIC_TITLES = {"rmse": "RMSE (degrees)", "pgp5": "PGP5 (%)", "pgp10": "PGP10 (%)"}
 # PGP is stored as a fraction; the tables show percent.
 METRIC_SCALE = {"rmse": 1.0, "pgp5": 100.0, "pgp10": 100.0}
+USED_COLUMNS = ["column", "run_dir", "seed", "git_commit"]
 SIGNIFICANCE_COLUMNS = ["column", "baseline", "shapes", "gain_deg", "seed_std",
                         "baseline_seed_std", "seeds", "baseline_seeds", "p_value", "significant"]
 
@@ -55,6 +56,9 @@ class TableResult:
     metrics: dict[str, MetricTable]
     significance: pd.DataFrame
     per_seed_average: dict[str, pd.Series]  # column label -> seed -> Average RMSE (the figure)
+    # One row per (column, run) whose rows a cell took: column, run_dir, seed, git_commit; the
+    # table's own provenance (its seeds, runs, commits) and the marks on its columns come from it.
+    used: pd.DataFrame
     missing: list[str] = field(default_factory=list)
 
     def cells(self) -> tuple[int, int]:
@@ -268,6 +272,12 @@ def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned
     return lines
 
 
+def used_runs(column_rows: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """One row per (column, run) of the runs the columns' cells take (``USED_COLUMNS``)."""
+    frames = [rows.drop_duplicates("run_dir").assign(column=label)[USED_COLUMNS] for label, rows in column_rows.items()]
+    return pd.concat(frames, ignore_index=True)
+
+
 def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf) -> TableResult:
     """All metrics, the significance tests and the missing list of one table."""
     selected = {c.label: select_rows(results, spec, c, selector_of) for c in spec.columns}
@@ -279,5 +289,6 @@ def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf)
         {metric: build_metric(spec, column_rows, metric, learned) for metric in METRICS},
         significance(spec, column_rows),
         {label: per_seed(rows, "rmse", spec.rows)[AVERAGE] for label, rows in column_rows.items()},
+        used_runs(column_rows),
         missing_lines(spec, column_rows, learned, ignored),
     )

@@ -13,11 +13,11 @@ _EXPORTS = {
                      "LAUNCH_DIR", "SCHEMA_VERSION", "SPLITS", "SPLIT_LABELS", "METRICS", "SHAPE_COLUMNS",
                      "Summary", "read_summary", "load_summary", "write_summary"), "schema"),
     **dict.fromkeys(("RunFolder", "RunFolderError", "is_complete", "read_metrics", "check_metrics",
-                     "metrics_bytes", "read_json"), "folder"),
+                     "metrics_bytes", "RunState", "read_state", "inconsistency"), "folder"),
     **dict.fromkeys(("now", "git_state", "git_commit", "versions", "machine"), "provenance"),
-    **dict.fromkeys(("atomic_write", "atomic_write_bytes", "atomic_write_text", "atomic_write_json"), "atomic"),
-    **dict.fromkeys(("Lifecycle", "open_run"), "lifecycle"),
-    **dict.fromkeys(("runs_frame",), "query"),
+    **dict.fromkeys(("atomic_write", "atomic_write_bytes", "atomic_write_text"), "atomic"),
+    **dict.fromkeys(("RunLifecycle",), "lifecycle"),
+    **dict.fromkeys(("runs_frame", "select", "show", "diff"), "query"),
 }
 
 __all__ = list(_EXPORTS)

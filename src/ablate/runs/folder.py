@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import io
-import json
 import logging
 import os
 import platform
@@ -32,14 +31,6 @@ from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Sum
 
 class RunFolderError(RuntimeError):
     """A run folder this run may not use, or cannot read; the message says the way out."""
-
-
-def read_json(path: Path) -> dict[str, Any] | None:
-    """The parsed file, or None if it is missing or unreadable."""
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return None
 
 
 # ----------------------------------------------------------------------------- metrics.csv

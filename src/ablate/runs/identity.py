@@ -32,7 +32,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ablate.config import ConfigError, boolean
+from ablate.config import COMPONENT_GROUPS, ConfigError, boolean
 
 HASH_LENGTH = 10
 # Read by a learned run only: classic estimators are deterministic and are not trained.
@@ -64,10 +64,8 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
     its target: there is no network, so its width is ignored) and the evaluation settings of
     the datamodule.
     """
-    from ablate.model.estimator import PARTS  # the component groups an estimator is built from
-
     learned = boolean(cfg, "learned", true=" (a trained network)", false=" (a classic fit)")
-    sections = ("data", *PARTS, "datamodule", *(TRAINING if learned else ()))
+    sections = ("data", *COMPONENT_GROUPS, "datamodule", *(TRAINING if learned else ()))
     inputs: dict[str, Any] = {"learned": learned}
     for section in sections:
         node = cfg.get(section)

@@ -18,7 +18,7 @@ import yaml
 
 from ablate.report.collect import canonical, find_run_dirs
 from ablate.report.tables import MIN_PAIRS, MISSING, paired_test
-from ablate.runs.folder import read_state
+from ablate.runs.folder import RunState, read_state
 from ablate.runs.identity import benchmark_id, selected_choices
 from ablate.runs.schema import METRICS, SPLIT_LABELS, SPLITS, Summary, load_summary
 

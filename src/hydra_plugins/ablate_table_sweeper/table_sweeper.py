@@ -1,28 +1,31 @@
 """Hydra sweeper of ``python -m ablate -m``: ``+table=NAME``'s jobs are those of a table, read
-from its file; other sweeps are Hydra's basic ones; both exit 1 if a run did not finish.
+from its file; other sweeps are the cartesian product of the command line's values, as Hydra's
+basic sweeper makes them; both exit 1 if a run did not finish.
 
 A table file (``conf/table/NAME.yaml``) lists columns, each defined by the overrides of its run,
 and the seeds. The sweep runs every column at every seed (a classic column, which has no
 seed, once), crossed with any sweep given on the command line (``backbone.width=0.25,1``).
 Jobs that are one run (the same identity) are launched once. The launcher is Hydra's
 (``hydra/launcher``), so a table sweep runs in series, in parallel or on a cluster alike.
+Built on Hydra's public plugin interface (``hydra.plugins.sweeper.Sweeper``).
 """
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import Override
+from hydra.core.plugins import Plugins
 from hydra.core.utils import JobReturn
 from hydra.errors import CompactHydraException, ConfigCompositionException, HydraException
-from omegaconf import OmegaConf
-
-from ablate.config import ConfigError
-from ablate.runs.identity import run_id
+from hydra.plugins.sweeper import Sweeper
+from hydra.types import HydraContext, TaskFunction
+from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger(__name__)
 
@@ -31,59 +34,98 @@ def raise_unless_finished(results: list[Sequence[JobReturn]], what: str) -> None
     """A sweep that did not finish every run must not look finished: exit status 1, naming them.
 
     results: the launcher's returns, batch by batch; main returns NaN for a failed or refused run.
-    Reading a return value re-raises a job's exception, as BasicSweeper does.
+    Reading a return value re-raises a job's exception.
     """
     jobs = [result for batch in results for result in batch]
-    unfinished = [str(r.working_dir) for r in jobs if isinstance(r.return_value, float) and math.isnan(r.return_value)]
+    unfinished = [_run_folder(r) for r in jobs if isinstance(r.return_value, float) and math.isnan(r.return_value)]
     if unfinished:
         raise CompactHydraException(
             f"{len(unfinished)} of {len(jobs)} {what} did not finish ({', '.join(unfinished)}); "
             "their errors are above and in their run folders; run the same command again to finish them")
 
 
-class TableSweeper(BasicSweeper):
+def _run_folder(result: JobReturn) -> str:
+    """The run folder of a job (its output dir), not the working directory it ran in."""
+    folder = OmegaConf.select(result.hydra_cfg, "hydra.runtime.output_dir") if result.hydra_cfg is not None else None
+    return str(folder or result.working_dir)
+
+
+def expand(overrides: list[Override]) -> list[list[str]]:
+    """The override lists of the cartesian product of the swept values (``a=1,2 b=x,y``: 4 lists),
+    in the command line's order; a key given twice keeps its last value."""
+    values: dict[str, list[str]] = {}
+    for override in overrides:
+        key = override.get_key_element()
+        if override.is_sweep_override():
+            if not override.is_discrete_sweep():
+                raise ConfigCompositionException(
+                    f"{key}: ablate's sweeper sweeps lists and ranges (key=a,b or key=range(1,4)), not intervals; "
+                    "a search over an interval needs a search sweeper (hydra/sweeper=optuna)")
+            values[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
+        else:
+            values[key] = [f"{key}={override.get_value_element_as_str()}"]
+    return [list(job) for job in itertools.product(*values.values())]
+
+
+class TableSweeper(Sweeper):
     """The sweeper of ``python -m ablate -m`` (conf/config.yaml): with ``+table=NAME`` its jobs are
-    the columns x seeds of the composed config's ``table``; without, Hydra's basic sweep of the
+    the columns x seeds of the composed config's ``table``; without, the cartesian product of the
     command line's values. Either way the exit status is 1 if a run did not finish."""
+
+    def __init__(self, max_batch_size: int | None = None, params: dict[str, str] | None = None):
+        super().__init__()
+        self.max_batch_size = max_batch_size
+        self.params = params or {}
+        self.config: DictConfig | None = None
+        self.hydra_context: HydraContext | None = None
+        self.launcher = None
+
+    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
+        self.config, self.hydra_context = config, hydra_context
+        self.launcher = Plugins.instance().instantiate_launcher(
+            hydra_context=hydra_context, task_function=task_function, config=config)
 
     def sweep(self, arguments: list[str]) -> Any:
         assert self.config is not None and self.launcher is not None and self.hydra_context is not None
-        if OmegaConf.select(self.config, "hydra.runtime.choices.table") is None:
-            returns = super().sweep(arguments)
-            raise_unless_finished(returns, "runs of the sweep")
-            return returns
-        jobs = self.table_jobs(arguments)
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        combinations = expand(parser.parse_overrides([*(f"{k}={v}" for k, v in self.params.items()), *arguments]))
+        table = OmegaConf.select(self.config, "hydra.runtime.choices.table")
+        if table is None:
+            jobs, what = combinations, "runs of the sweep"
+            for job in jobs:  # composition errors before anything runs, as Hydra's basic sweeper does
+                self.hydra_context.config_loader.load_sweep_config(self.config, job)
+        else:
+            jobs, what = self.table_jobs(table, combinations), "runs of the table"
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
-        size = self.max_batch_size or len(jobs)
+        size = self.max_batch_size or len(jobs) or 1
         returns = [self.launcher.launch(jobs[start:start + size], initial_job_idx=start)
                    for start in range(0, len(jobs), size)]
-        raise_unless_finished(returns, "runs of the table")
+        raise_unless_finished(returns, what)
         return returns
 
-    def table_jobs(self, arguments: list[str]) -> list[list[str]]:
+    def table_jobs(self, name: str, combinations: list[list[str]]) -> list[list[str]]:
         """The override lists of every job, one per distinct run, in column order."""
-        from ablate.report.spec import table_spec  # Hydra imports every plugin at start-up: keep this light
+        # Imported here: Hydra imports every plugin at start-up, keep that light.
+        from ablate.config import ConfigError
+        from ablate.runs.identity import run_id
+        from ablate.table_spec import table_spec
 
-        name = OmegaConf.select(self.config, "hydra.runtime.choices.table")
         try:  # checked as the report checks it, before anything runs
             spec = table_spec(name, self.config)
         except ConfigError as err:
             raise ConfigCompositionException(str(err)) from None
-        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
-        given = parser.parse_overrides([*(f"{k}={v}" for k, v in (self.params or {}).items()), *arguments])
         jobs, seen = [], {}
-        for combination in self.split_arguments(given, None)[0]:
+        for combination in combinations:
             for column in spec.columns:
                 if column.external is not None:
                     log.info("column %r: results of another method, evaluated with ablate evaluate normals_dir=... "
                              "label=%s; nothing to run", column.label, column.external)
                     continue
-                overrides = [*combination, *column.overrides]
                 _refuse_clashes(combination, column)
                 for seed in spec.seeds:
-                    job = [*overrides, f"seed={seed}"]
+                    job = [*combination, *column.overrides, f"seed={seed}"]
                     try:
                         cfg = self.hydra_context.config_loader.load_sweep_config(self.config, job)
                         identity = run_id(cfg)
@@ -101,7 +143,7 @@ class TableSweeper(BasicSweeper):
 
 def _refuse_clashes(arguments: list[str], column) -> None:
     """A key set both on the command line and by a column would be ambiguous: refuse it."""
-    from ablate.report.spec import override_key
+    from ablate.table_spec import override_key
 
     typed = {override_key(a) for a in arguments}
     for override in column.overrides:
