@@ -124,6 +124,7 @@ def test_importing_ablate_changes_nothing_global():
     torch's thread count as they were."""
     code = """
 import os, importlib, pkgutil, torch
+import lightning.pytorch, torch._inductor.config  # their own import-time settings are theirs
 from omegaconf import OmegaConf
 env, mask, threads = dict(os.environ), os.umask(0o027), torch.get_num_threads()
 import ablate
@@ -149,3 +150,29 @@ def test_a_summary_of_schema_1_reads_and_an_unknown_schema_is_refused(tmp_path):
     (tmp_path / runs.SUMMARY).write_text(json.dumps({k: v for k, v in data.items() if k != "identity"}))
     with pytest.raises(ValueError, match=r"summary.json: identity = None: expected dict"):
         runs.load_summary(tmp_path)
+
+
+def test_provenance_names_a_dirty_tree_by_the_digest_of_its_diff(tmp_path):
+    """A clean tree records its commit; an edited one '+dirty', dirty=True and the SHA-256 of
+    `git diff HEAD`, which a reviewer holding the diff can check; the package versions beside."""
+    import hashlib
+
+    from ablate.runs.provenance import provenance
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path,
+                              check=True, capture_output=True, text=True).stdout
+
+    git("init", "-q")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", "code.py")
+    git("commit", "-qm", "one")
+    head = git("rev-parse", "HEAD").strip()
+    commit, record = provenance(tmp_path)
+    assert commit == head and record["dirty"] is False and record["diff_sha256"] is None
+    assert set(record["versions"]) == {"python", "torch", "lightning", "hydra-core", "omegaconf", "numpy"}
+    assert all(record["versions"].values())
+    (tmp_path / "code.py").write_text("x = 2\n")
+    commit, record = provenance(tmp_path)
+    assert commit == f"{head}+dirty" and record["dirty"] is True
+    assert record["diff_sha256"] == hashlib.sha256(git("diff", "HEAD", "--binary").encode()).hexdigest()

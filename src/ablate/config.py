@@ -45,9 +45,14 @@ def number(cfg: DictConfig, key: str, minimum: float = 0.0, hint: str = "") -> f
     return float(value)
 
 
-def choice(cfg: DictConfig, key: str, allowed: tuple[str, ...]) -> str:
-    """``cfg[key]`` if it is one of ``allowed``, or a ConfigError naming the key."""
-    value = OmegaConf.select(cfg, key)
+def one_of(key: str, value, allowed: tuple[str, ...]):
+    """``value`` if it is one of ``allowed``, or a ConfigError naming the key: the one check of a
+    component's named options, made by the component and, before any work, by ablate.checks."""
     if value not in allowed:
         raise ConfigError(f"{key}={value!r}: expected one of {', '.join(allowed)}")
     return value
+
+
+def choice(cfg: DictConfig, key: str, allowed: tuple[str, ...]) -> str:
+    """``cfg[key]`` if it is one of ``allowed``, or a ConfigError naming the key."""
+    return one_of(key, OmegaConf.select(cfg, key), allowed)

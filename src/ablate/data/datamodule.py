@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
+from ablate.config import one_of
 from ablate.data.patches import PatchExtractor, Patches, make_patches, nearest_neighbors
 from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
 
@@ -164,9 +165,7 @@ class PatchDataModule(lightning.LightningDataModule):
         super().__init__()
         self.device = device
         self._device_clouds: dict[tuple[str, str], tuple[torch.Tensor, torch.Tensor]] = {}
-        if draws not in DRAWS:
-            raise ValueError(f"datamodule.draws={draws!r}: expected one of {', '.join(DRAWS)}")
-        self.draws = draws
+        self.draws = one_of("datamodule.draws", draws, DRAWS)
         self.root = root
         self.r = points_per_patch
         self.patches_per_shape = patches_per_shape

@@ -20,6 +20,7 @@ from typing import Sequence
 import torch
 from torch import nn
 
+from ablate.config import one_of
 from ablate.model.precision import full_precision
 
 
@@ -126,8 +127,7 @@ class TransformNet(nn.Module):
 
     def __init__(self, in_dim: int, out_dim: int, width: float = 1.0, output_init: str = "zero"):
         super().__init__()
-        if output_init not in STN_INITS:
-            raise ValueError(f"backbone.stn_init={output_init!r}: expected one of {', '.join(STN_INITS)}")
+        one_of("backbone.stn_init", output_init, STN_INITS)
         s = lambda c: scaled(c, width)  # noqa: E731
         self.points = SharedMLP([in_dim, s(64), s(128)])
         self.pool = PooledLayer(s(128), s(1024))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ablate.config import one_of
 from ablate.model.estimator import EstimatorOutput
 from ablate.model.precision import full_precision
 from ablate.model.update import take_rows
@@ -69,10 +70,8 @@ class DeepFitLoss(nn.Module):
         feature_transform: float = 0.01,
     ):
         super().__init__()
-        if neighbor_target not in NEIGHBOR_TARGETS:
-            raise ValueError(f"loss.neighbor_target={neighbor_target!r}: expected one of {', '.join(NEIGHBOR_TARGETS)}")
-        if transform_form not in TRANSFORM_FORMS:
-            raise ValueError(f"loss.transform_form={transform_form!r}: expected one of {', '.join(TRANSFORM_FORMS)}")
+        one_of("loss.neighbor_target", neighbor_target, NEIGHBOR_TARGETS)
+        one_of("loss.transform_form", transform_form, TRANSFORM_FORMS)
         self.alpha1, self.alpha2, self.center = alpha1, alpha2, center
         self.consistency, self.log_weight = consistency, log_weight
         self.neighbor_target, self.transform_form = neighbor_target, transform_form
