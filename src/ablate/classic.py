@@ -7,7 +7,7 @@ import numpy as np
 import torch
 
 from ablate.data.patches import PatchExtractor, to_world
-from ablate.geometry.pca import CHUNK, pca_normals
+from ablate.geometry.pca import CHUNK, degenerate, pca_normals
 from ablate.model.estimator import NormalEstimator
 from ablate.model.fit import JetFitter, PCAFitter
 from ablate.model.selection import NoSelection
@@ -21,6 +21,17 @@ def classic_estimator(method: str, order: int = 2) -> NormalEstimator:
     if method not in fits:
         raise ValueError(f"classic method must be 'pca' or 'jet', got {method!r}")
     return NormalEstimator(None, UniformWeighting(), NoSelection(), NoUpdate(), fits[method]())
+
+
+@torch.no_grad()
+def degenerate_points(points: np.ndarray, size: int) -> int:
+    """How many points of a cloud (N, 3) have a neighbourhood of ``size`` points (the point and
+    its nearest neighbours) that spans no plane: coincident or collinear points, whose normal no
+    estimator can give (geometry.pca.degenerate)."""
+    extractor = PatchExtractor(points)
+    cloud = torch.from_numpy(extractor.points)
+    return sum(int(degenerate(cloud[extractor.neighbors(extractor.spatial_order[start:start + CHUNK], size)[0]]).sum())
+               for start in range(0, len(points), CHUNK))
 
 
 @torch.no_grad()

@@ -16,6 +16,7 @@ it), scored the same way; a table column ``{label: ..., external: NAME}`` shows 
 from __future__ import annotations
 
 import hashlib
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +29,9 @@ from omegaconf import DictConfig
 from ablate.config import ConfigError, boolean, integer
 from ablate.runs.identity import data_inputs, evaluation_inputs, external_inputs, identity_hash
 from ablate.runs.schema import Summary
+
+
+PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
 
 @dataclass
@@ -77,6 +81,10 @@ def external_source(cfg: DictConfig) -> Source:
     if not cfg.label or not cfg.budget_name:
         raise ConfigError("normals_dir=... needs label=NAME (the table column's `external`) and budget_name=NAME "
                           "(the budget whose tables it joins, e.g. cpu)")
+    for key in ("label", "budget_name"):  # they become folder names under runs_dir
+        if not PLAIN_NAME.fullmatch(str(cfg[key])):
+            raise ConfigError(f"{key}={cfg[key]!r}: expected a plain name (letters, digits, '.', '_', '-'; not "
+                              "starting with '.'), since it names a folder under runs_dir")
 
     def read(datamodule) -> dict[str, np.ndarray]:
         predicted = {}

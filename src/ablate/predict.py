@@ -8,7 +8,9 @@ patches taken along the cloud's Morton order, so memory does not grow with the c
 
 from __future__ import annotations
 
+import logging
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -17,6 +19,8 @@ from tqdm import tqdm
 
 from ablate.checks import jet_order
 from ablate.config import ConfigError, boolean, integer
+
+log = logging.getLogger("ablate.predict")
 
 MAX_CHUNK = 4096  # patches per batch: about 2.5 GB each, one batch in flight per thread
 
@@ -97,16 +101,32 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
         raise ConfigError(f"chunk={chunk}: at most {MAX_CHUNK} patches per batch (each holds about 0.6 MB "
                           "while it is computed); the default 64 is the fastest on a CPU")
     orient_neighbors = integer(cfg, "orient_neighbors", 1) if boolean(cfg, "orient") else None
-    check_output(cfg.output)  # before the normals are computed, not after
+    check_output(cfg.output, inputs=(Path(cfg.input),))  # before the normals are computed, not after
     points = read_cloud(cfg.input)
-    normals, source = _normals(cfg, points, chunk)
+    normals, source, size = _normals(cfg, points, chunk)
+    _name_degenerate(cfg.input, points, size)
     if cfg.orient:
         normals = orient_normals(points, normals, orient_neighbors)
         source += ", oriented"
     return points, normals, source
 
 
-def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarray, str]:
+def _name_degenerate(path: str, points: np.ndarray, size: int) -> None:
+    """A warning with the count of points whose neighbourhood spans no plane (their normals are
+    arbitrary); a refusal when that is every point."""
+    from ablate.classic import degenerate_points
+
+    bad = degenerate_points(points, size)
+    if bad == len(points):
+        raise ConfigError(f"{path}: the neighbourhood of every point ({size} points) is coincident or collinear: "
+                          "no normal exists; is this a surface scan?")
+    if bad:
+        log.warning("%d of %d points have a neighbourhood of %d points that is coincident or collinear: "
+                    "their normals are arbitrary", bad, len(points), size)
+
+
+def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarray, str, int]:
+    """(normals, what computed them, the points in each neighbourhood)."""
     from ablate.classic import estimate_normals
 
     if cfg.run is not None:
@@ -114,7 +134,7 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarra
 
         trained = load_run(cfg.run)
         return learned_normals(points, trained.module, trained.points_per_patch, chunk), (
-            f"run {trained.run_dir} (identity {trained.identity})")
+            f"run {trained.run_dir} (identity {trained.identity})"), trained.points_per_patch
     if cfg.method not in ("pca", "jet"):
         raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
     integer(cfg, "neighbors", 1)
@@ -123,4 +143,4 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarra
         raise ConfigError(f"neighbors={cfg.neighbors}: the cloud has only {len(points)} points")
     normals = estimate_normals(points, cfg.method, neighbors=cfg.neighbors, order=cfg.jet_order)
     return normals, f"{cfg.method} with {cfg.neighbors} neighbours" + (
-        f", order {cfg.jet_order}" if cfg.method == "jet" else "")
+        f", order {cfg.jet_order}" if cfg.method == "jet" else ""), cfg.neighbors + 1

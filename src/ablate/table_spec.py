@@ -11,9 +11,8 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ablate.config import ConfigError
-from ablate.data.pcpnet import SPLITS as _SPLIT_LISTS
+from ablate.runs.schema import SPLITS  # the rows a table may have, in the paper's order
 
-SPLITS = tuple(_SPLIT_LISTS)  # the rows a table may have, in the paper's order
 AVERAGE = "Average"
 
 

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ablate.data.benchmark import MARKER
+from ablate.data.pcpnet import TRAIN_LIST, PCPNetFormatError, parse_table, write_table
 from ablate.runs.atomic import atomic_write
-from ablate.data.pcpnet import PCPNetFormatError, parse_table, write_table
 
 READ_SUFFIXES = (".xyz", ".pts", ".ply", ".npy", ".npz", ".las", ".laz")
 WRITE_SUFFIXES = (".normals", ".ply", ".npy")
@@ -23,6 +24,12 @@ WRITE_SUFFIXES = (".normals", ".ply", ".npy")
 
 class CloudFormatError(ValueError):
     """A point-cloud file that cannot be read; the message names the file and what is wrong."""
+
+
+# Coordinates whose squares (distances) stay far inside float64: |x| above this overflows.
+MAX_COORDINATE = 1e150
+# Files that make a folder a benchmark's: ablate's build marker, the PCPNet training list.
+BENCHMARK_MARKERS = (MARKER, TRAIN_LIST)
 
 
 def read_cloud(path: str | Path) -> np.ndarray:
@@ -43,6 +50,10 @@ def read_cloud(path: str | Path) -> np.ndarray:
     if bad.any():
         raise CloudFormatError(f"{path}: point {int(np.argmax(bad))} (0-based) is not finite "
                                f"({int(bad.sum())} such points); remove them first")
+    largest = float(np.abs(points).max())
+    if largest > MAX_COORDINATE:
+        raise CloudFormatError(f"{path}: coordinates up to {largest:.3g}: squared distances overflow above "
+                               f"{MAX_COORDINATE:.0e}; rescale the cloud (normals do not change with the scale)")
     return points
 
 
@@ -127,10 +138,22 @@ def _read_las(path: Path) -> np.ndarray:
     return np.stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)], axis=1)
 
 
-def check_output(path: str | Path) -> Path:
+def check_output(path: str | Path, inputs: tuple[Path, ...] = ()) -> Path:
     """``path`` if normals can be written there (a known extension, not a folder, its parent a
-    folder or creatable), else CloudFormatError: checked before the normals are computed."""
+    folder or creatable), else CloudFormatError: checked before the normals are computed.
+
+    Never one of ``inputs`` (the cloud being read), nor a file inside a benchmark folder (one
+    holding a PCPNet training list or ablate's benchmark marker): outputs never replace what
+    they were computed from, or a benchmark's ground truth."""
     path = Path(path)
+    for source in inputs:
+        if path.absolute() == Path(source).absolute() or (path.exists() and path.samefile(source)):
+            raise CloudFormatError(f"{path}: is the input cloud; give output= another file")
+    benchmark = next((folder for folder in path.absolute().parents
+                      if any((folder / marker).is_file() for marker in BENCHMARK_MARKERS)), None)
+    if benchmark is not None:
+        raise CloudFormatError(f"{path}: inside the benchmark folder {benchmark}, whose files are inputs and ground "
+                               "truth; write the normals elsewhere")
     suffix = path.suffix.lower()
     if suffix not in WRITE_SUFFIXES:
         raise CloudFormatError(f"{path}: cannot write {suffix or '(no extension)'}; expected one of "

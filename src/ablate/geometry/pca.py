@@ -193,6 +193,20 @@ def _eigh_frame(cov: torch.Tensor) -> torch.Tensor:
     return torch.stack([x, y, torch.linalg.cross(x, y)], dim=-1)
 
 
+# A patch whose second-largest variance is below this share of its largest spans no plane.
+DEGENERATE_RATIO = 1e-12
+
+
+def degenerate(points: torch.Tensor) -> torch.Tensor:
+    """Which patches span no plane: all points coincident, or all on one line (no normal exists).
+
+    points: (B, N, 3). Returns (B,) bool: the covariance's second eigenvalue is at most
+    ``DEGENERATE_RATIO`` times its largest (both 0 for coincident points).
+    """
+    values = torch.linalg.eigvalsh(weighted_covariance(points))  # ascending, float64
+    return values[:, 1] <= DEGENERATE_RATIO * values[:, 2]
+
+
 def pca_frame(points: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
     """Right-handed principal axes of each patch, largest variance first.
 

@@ -88,12 +88,14 @@ def matching(results: pd.DataFrame, selector: Selector) -> pd.Series:
 
 def select_rows(results: pd.DataFrame, spec: TableSpec, column: Column, selector_of: SelectorOf
                 ) -> tuple[pd.DataFrame, list[str], bool]:
-    """(per-shape rows of the runs a column takes, run folders it left out, whether it is learned).
+    """(per-shape rows of the runs a column takes, lines about runs it left out, whether it is learned).
 
     A learned column takes, for each seed of the table, the runs of that seed matching its
     selector at that seed; a classic column (no seed) one run for all. Several complete runs
     can match one (column, seed), e.g. copies of one run in two run folders: averaging them
     would count that seed twice, so the latest finished run is kept and the others are named.
+    Runs of one (column, seed) whose per-shape numbers differ contradict each other (one run,
+    two results: other code, or an edited record): none of them is used, and both are named.
     """
     first = selector_of(column, spec.seeds[0])
     if first.learned:
@@ -105,9 +107,24 @@ def select_rows(results: pd.DataFrame, spec: TableSpec, column: Column, selector
     rows = results[keep]
     runs = rows[["seed", "run_dir", "finished"]].drop_duplicates("run_dir")
     runs = runs.sort_values(["seed", "finished", "run_dir"], na_position="first")
-    chosen = runs.drop_duplicates("seed" if first.learned else None, keep="last")["run_dir"] if len(runs) else runs["run_dir"]
-    ignored = sorted(set(runs["run_dir"]) - set(chosen))
-    return rows[rows["run_dir"].isin(chosen)], ignored, first.learned
+    groups = runs.groupby("seed", sort=False)["run_dir"] if first.learned else [(None, runs["run_dir"])]
+    chosen, notes = [], []
+    for seed, folders in groups:
+        folders = list(folders)
+        if len({_numbers(rows[rows["run_dir"] == folder]) for folder in folders}) > 1:
+            at = f" at seed {seed}" if first.learned else ""
+            notes.append(f"contradiction{at}: {', '.join(folders)} are one run with different per-shape metrics; "
+                         "none is used (run it again with force=true and delete the others)")
+            continue
+        chosen.append(folders[-1])
+        if len(folders) > 1:
+            notes.append("several runs per seed, kept the latest, ignored " + ", ".join(folders[:-1]))
+    return rows[rows["run_dir"].isin(chosen)], notes, first.learned
+
+
+def _numbers(run: pd.DataFrame) -> tuple:
+    """A run's per-shape metrics, in a fixed order: what two copies of one run must share."""
+    return tuple(run.sort_values(["split", "shape"])[["split", "shape", *METRICS]].itertuples(index=False, name=None))
 
 
 def per_seed(rows: pd.DataFrame, metric: str, splits: tuple[str, ...]) -> pd.DataFrame:
@@ -251,7 +268,7 @@ def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame]) -> pd.Da
 
 
 def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool],
-                  ignored: dict[str, list[str]]) -> list[str]:
+                  notes: dict[str, list[str]]) -> list[str]:
     """What a reader needs to know about the empty or partial columns of a table."""
     lines = []
     for column in spec.columns:
@@ -266,9 +283,7 @@ def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned
             splits = [s for s in spec.rows if s not in set(run["split"])]
             if splits:
                 lines.append(f"{column.label}: run {run_dir} has no results for split(s) {', '.join(splits)}")
-        if ignored[column.label]:
-            lines.append(f"{column.label}: several runs per seed, kept the latest, ignored "
-                         + ", ".join(ignored[column.label]))
+        lines += [f"{column.label}: {note}" for note in notes[column.label]]
     return lines
 
 
@@ -282,7 +297,7 @@ def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf)
     """All metrics, the significance tests and the missing list of one table."""
     selected = {c.label: select_rows(results, spec, c, selector_of) for c in spec.columns}
     column_rows = {label: rows for label, (rows, _, _) in selected.items()}
-    ignored = {label: dropped for label, (_, dropped, _) in selected.items()}
+    notes = {label: left_out for label, (_, left_out, _) in selected.items()}
     learned = {label: flag for label, (_, _, flag) in selected.items()}
     return TableResult(
         spec,
@@ -290,5 +305,5 @@ def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf)
         significance(spec, column_rows),
         {label: per_seed(rows, "rmse", spec.rows)[AVERAGE] for label, rows in column_rows.items()},
         used_runs(column_rows),
-        missing_lines(spec, column_rows, learned, ignored),
+        missing_lines(spec, column_rows, learned, notes),
     )

@@ -11,6 +11,7 @@ uninterrupted run; one taken at an epoch end is (tests/test_faults.py).
 
 from __future__ import annotations
 
+import pickle
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -45,16 +46,21 @@ def checkpoint_callbacks(run_dir: Path, identity: str, every_n_train_steps: int 
     return callbacks
 
 
-def resume_point(run_dir: Path, identity: str) -> tuple[Path, dict[str, int]] | None:
-    """(path, {"epoch", "step"}) of the run's last checkpoint if it belongs to ``identity``.
+def read_checkpoint(run_dir: Path, identity: str) -> tuple[Path, dict[str, Any]] | None:
+    """(path, contents) of the run's last checkpoint if it belongs to ``identity``; None when there is none.
 
-    None when there is none. RunFolderError (one line, with the way out) when it is unreadable
-    or was written by another configuration.
+    Loaded without running code: ``torch.load(weights_only=True)`` unpickles tensors and plain
+    values only, so a checkpoint from someone else that holds any other object (a pickle payload)
+    is refused by name before anything of it runs. RunFolderError (one line, with the way out)
+    also when it is not a file, unreadable, damaged or was written by another configuration.
     """
     path = Path(run_dir) / LAST
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         return None
     way_out = f"delete {path} to train this run from scratch, or pass force=true"
+    if path.is_symlink() or not path.is_file():
+        raise RunFolderError(f"{path}: not a regular file ({'a symbolic link' if path.is_symlink() else 'a folder or device'}); "
+                             f"{way_out}")
     try:
         # torch.save writes a zip archive with a CRC-32 per record, which torch.load does not
         # check: damaged tensor bytes would load silently as other weights.
@@ -65,11 +71,29 @@ def resume_point(run_dir: Path, identity: str) -> tuple[Path, dict[str, int]] | 
     if damaged is not None:
         raise RunFolderError(f"{path}: corrupt checkpoint ({damaged} fails its CRC check); {way_out}")
     try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
-        stamp, epoch, step = checkpoint.get(IDENTITY_KEY), int(checkpoint["epoch"]), int(checkpoint["global_step"])
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as err:
+        refused = next((line.strip() for line in str(err).splitlines() if "global" in line.lower()), "an object")
+        raise RunFolderError(f"{path}: refused: it holds more than weights and plain values ({refused}), and "
+                             f"loading it could run code; {way_out}") from None
     except Exception as err:  # noqa: BLE001 - any unreadable file is one message: torch raises many kinds
         reason = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise RunFolderError(f"{path}: unreadable checkpoint ({reason}); {way_out}") from None
+    stamp = checkpoint.get(IDENTITY_KEY) if isinstance(checkpoint, dict) else None
     if stamp != identity:
         raise RunFolderError(f"{path}: written by another configuration (identity {stamp}, this run {identity}); {way_out}")
-    return path, {"epoch": epoch, "step": step}
+    return path, checkpoint
+
+
+def resume_point(run_dir: Path, identity: str) -> tuple[Path, dict[str, int]] | None:
+    """(path, {"epoch", "step"}) of the run's last checkpoint if it belongs to ``identity``
+    (:func:`read_checkpoint`); None when there is none."""
+    found = read_checkpoint(run_dir, identity)
+    if found is None:
+        return None
+    path, checkpoint = found
+    try:
+        return path, {"epoch": int(checkpoint["epoch"]), "step": int(checkpoint["global_step"])}
+    except (KeyError, TypeError, ValueError):
+        raise RunFolderError(f"{path}: unreadable checkpoint (no epoch or step); delete it to train this run "
+                             "from scratch, or pass force=true") from None

@@ -29,6 +29,10 @@ from .identity import flat_settings, identity_hash
 from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, load_summary, read_summary, write_summary
 
 
+# What the evaluation can give: an unoriented angle error in degrees, a share of points.
+METRIC_RANGES = {"rmse": (0.0, 90.0), "pgp5": (0.0, 1.0), "pgp10": (0.0, 1.0)}
+
+
 class RunFolderError(RuntimeError):
     """A run folder this run may not use, or cannot read; the message says the way out."""
 
@@ -97,6 +101,12 @@ def check_metrics(frame: pd.DataFrame, source: str) -> pd.DataFrame:
             raw = frame[column].iloc[i]
             shown = "" if pd.isna(raw) else str(raw)  # an empty cell is read as NaN
             raise RunFolderError(f"{source} line {frame.index[i] + 2}: {column}={shown!r} is not a valid number")
+        low, high = METRIC_RANGES.get(column, (-np.inf, np.inf))
+        outside = (values < low) | (values > high)
+        if outside.any():
+            i = int(outside.to_numpy().argmax())
+            raise RunFolderError(f"{source} line {frame.index[i] + 2}: {column}={frame[column].iloc[i]} is outside "
+                                 f"[{low:g}, {high:g}]: not a result the evaluation can give")
         frame[column] = values.astype(int) if column == "n_points" else values.astype(float)
     duplicated = frame.duplicated(["split", "shape"])
     if duplicated.any():
@@ -175,6 +185,15 @@ def is_complete(run_dir: Path, identity: str) -> bool:
     return True
 
 
+def planted_link(root: Path) -> Path | None:
+    """The first symbolic link inside ``root`` (not followed), if any: a run writes through none."""
+    for folder, subfolders, files in os.walk(root):  # os.walk does not descend into linked folders
+        for name in sorted([*subfolders, *files]):
+            if (Path(folder) / name).is_symlink():
+                return Path(folder) / name
+    return None
+
+
 class RunFolder:
     """Exclusive use of one run folder, for as long as the ``with`` block lasts.
 
@@ -189,6 +208,8 @@ class RunFolder:
 
     def __enter__(self) -> RunFolder:
         self.path.mkdir(parents=True, exist_ok=True)
+        if (self.path / LOCK).is_symlink():
+            raise RunFolderError(f"{self.path / LOCK}: a symbolic link, not the folder's lock file; remove it and run again")
         try:
             self._lock.acquire()
         except filelock.Timeout:
@@ -228,6 +249,11 @@ class RunFolder:
         if force:
             self.clear()
             return "new"
+        link = planted_link(self.path)
+        if link is not None:
+            raise RunFolderError(
+                f"{link}: a symbolic link (to {os.readlink(link)}) inside the run folder; ablate writes only inside "
+                "its run folder: remove the link, or pass force=true to run this config again from an empty folder")
         if is_complete(self.path, identity):
             return "complete"
         return "resume" if summary is not None else "new"

@@ -10,12 +10,11 @@ import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ablate.lit import NormalEstimationModule
 
-from .checkpoints import LAST, resume_point
+from .checkpoints import LAST, read_checkpoint
 from .folder import RunFolderError
 from .schema import RESOLVED_CONFIG, SUMMARY, Summary, read_summary
 
@@ -53,12 +52,15 @@ def load_run(run_dir: str | Path) -> TrainedRun:
     module = NormalEstimationModule.from_config(cfg)
     digest = ""
     if module.trainable:
-        found = resume_point(run_dir, identity)  # CRC and identity stamp checked, one-line errors
+        found = read_checkpoint(run_dir, identity)  # weights only; CRC and identity stamp checked
         if found is None:
             raise RunFolderError(f"{run_dir / LAST}: missing; a learned run needs its checkpoint")
-        data = found[0].read_bytes()
-        digest = hashlib.sha256(data).hexdigest()
-        checkpoint = torch.load(found[0], map_location="cpu", weights_only=False)
-        module.load_state_dict(checkpoint["state_dict"])
+        path, checkpoint = found
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        try:
+            module.load_state_dict(checkpoint["state_dict"])
+        except (KeyError, TypeError, RuntimeError) as err:
+            reason = (str(err).splitlines() or [type(err).__name__])[0]
+            raise RunFolderError(f"{path}: not this run's weights ({reason}); the run folder is damaged") from None
     module.eval()
     return TrainedRun(run_dir, cfg, summary, module, identity, digest)
