@@ -182,3 +182,13 @@ def test_degenerate_neighbourhoods_are_named_and_a_cloud_of_them_refused(tmp_pat
     np.testing.assert_allclose(np.abs(normals[:400, 2]), 1, atol=1e-6)  # the plane's are right
     with pytest.raises(ConfigError, match=r"spot.npy: the neighbourhood of every point \(19 points\) is coincident"):
         predict(_predict_cfg(input=str(coincident), output=str(tmp_path / "m.npy"), neighbors=18))
+
+
+def test_a_path_with_non_ascii_letters_needs_no_quoting(tmp_path):
+    from support import command
+
+    cloud = tmp_path / "données d'été.xyz"
+    cloud.write_text("".join(f"{x} {y} 0\n" for x in range(4) for y in range(4)))
+    done = command("ablate predict", "method=pca", "neighbors=5", f"input={cloud}", f"output={tmp_path / 'n.npy'}")
+    assert done.returncode == 0, done.stderr
+    assert np.load(tmp_path / "n.npy").shape == (16, 3)

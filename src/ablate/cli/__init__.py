@@ -58,6 +58,18 @@ def guarded(body: Callable[[], int | None], interrupted: str = "interrupted", ev
         return 2
 
 
+def quote_non_ascii(args: list[str]) -> list[str]:
+    """``key=value`` overrides whose value holds non-ASCII letters, quoted for Hydra's override
+    grammar (which reads only ASCII unquoted): ``input=données.ply`` -> ``input='données.ply'``."""
+    quoted = []
+    for arg in args:
+        key, equals, value = arg.partition("=")
+        if equals and not arg.startswith("-") and not value.isascii() and value[:1] not in ("'", '"'):
+            arg = f"{key}='" + value.replace("\\", "\\\\").replace("'", "\\'") + "'"
+        quoted.append(arg)
+    return quoted
+
+
 def usage() -> str:
     width = max(map(len, SUBCOMMANDS))
     lines = ["usage: ablate [SUBCOMMAND] [key=value ...]", "", "subcommands:"]
@@ -78,5 +90,6 @@ def main() -> None:
         args = args[1:]
     module = importlib.import_module(f"ablate.cli.{SUBCOMMANDS[name][0]}")
     prog = "ablate" if name == "train" else f"ablate {name}"
+    args = quote_non_ascii(args)
     sys.argv = [prog, *args]
     sys.exit(module.main(args))

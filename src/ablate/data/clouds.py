@@ -147,7 +147,7 @@ def check_output(path: str | Path, inputs: tuple[Path, ...] = ()) -> Path:
     they were computed from, or a benchmark's ground truth."""
     path = Path(path)
     for source in inputs:
-        if path.absolute() == Path(source).absolute() or (path.exists() and path.samefile(source)):
+        if path.absolute() == Path(source).absolute() or (path.exists() and Path(source).exists() and path.samefile(source)):
             raise CloudFormatError(f"{path}: is the input cloud; give output= another file")
     benchmark = next((folder for folder in path.absolute().parents
                       if any((folder / marker).is_file() for marker in BENCHMARK_MARKERS)), None)
