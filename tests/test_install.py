@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import subprocess
+import site
 import sys
 import venv
 
@@ -19,7 +20,12 @@ def test_wheel_installed_elsewhere_runs_the_console_script(tiny_data, tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(REPO),
                     "-w", str(wheels)], check=True, capture_output=True, timeout=300)
     env_dir = tmp_path / "venv"
-    venv.create(env_dir, system_site_packages=True, with_pip=False)  # torch & co. from this environment
+    venv.create(env_dir, with_pip=False)
+    # torch & co. from the running environment, whether it is a venv or the system Python: its
+    # site folders as a .pth line (system_site_packages would give a venv's base interpreter's).
+    # The folders' own .pth files are not read, so the checkout's editable install stays out.
+    own_site = next((env_dir / "lib").glob("python*/site-packages"))
+    (own_site / "running_environment.pth").write_text("\n".join(site.getsitepackages()) + "\n")
     python = env_dir / "bin" / "python"
     subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
                     str(next(wheels.glob("*.whl")))], check=True, capture_output=True, timeout=300)
@@ -30,7 +36,9 @@ def test_wheel_installed_elsewhere_runs_the_console_script(tiny_data, tmp_path):
     found = subprocess.run([str(python), "-c", "import ablate, ablate.config as c; print(ablate.__file__, c.CONF_DIR)"],
                            cwd=elsewhere, capture_output=True, text=True, env=env, check=True).stdout
     assert str(env_dir) in found and str(REPO) not in found  # the installed copy, not the checkout
-    help_text = subprocess.run([str(script), "--help"], cwd=elsewhere, capture_output=True, text=True, env=env).stdout
+    overview = subprocess.run([str(script), "--help"], cwd=elsewhere, capture_output=True, text=True, env=env).stdout
+    assert overview.startswith("usage: ablate [SUBCOMMAND]") and "  predict " in overview and "  runs " in overview
+    help_text = subprocess.run([str(script), "train", "--help"], cwd=elsewhere, capture_output=True, text=True, env=env).stdout
     assert help_text.startswith("ablate: reproduce, ablate and extend") and "table: table1, table2" in help_text
     result = subprocess.run([str(script), "-m", "+table=table1", "table.seeds=[0]", "budget=smoke", *tiny_data,
                              "+experiment=pca", "hydra.sweep.dir=runs"],

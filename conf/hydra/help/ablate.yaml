@@ -1,4 +1,4 @@
-# `ablate --help` (Hydra's help template; Hydra's own options: ablate --hydra-help).
+# `ablate train --help` (Hydra's help template; Hydra's own options: ablate --hydra-help).
 app_name: ablate
 header: |-
   ablate: reproduce, ablate and extend learned normal estimation for point clouds
@@ -10,13 +10,15 @@ footer: |-
     ablate -m +table=table3 data=meshes           sweep a table's runs (conf/table/table3.yaml)
     ablate +experiment=deepfit_release            DeepFit as its released code trains it
     ablate +trainer.strategy=ddp trainer.devices=2   one run on two devices (README: several devices)
-    python -m ablate.report                       tables from the run folders under runs/
+    ablate report                                 tables from the run folders under runs/
+    ablate runs                                   the run folders under runs/, one line each
   Tab completion: eval "$$(ablate -sc install=bash)". Hydra's own options: ablate --hydra-help.
   Run folders: runs/<data>/<budget>/<experiment>/<readable>-<identity>/ (README.md, "Run folders").
 template: |-
   ${hydra.help.header}
 
-  Usage: ablate [group=option ...] [key=value ...]   (same as python -m ablate)
+  Usage: ablate [train] [group=option ...] [key=value ...]   (same as python -m ablate; the other
+  subcommands: ablate --help)
 
   == Config groups (group=option) ==
   $APP_CONFIG_GROUPS
