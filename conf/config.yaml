@@ -48,6 +48,8 @@ datamodule:
   val_patches_per_shape: 100
   draws: per_shape        # training centres: patches_per_shape from every cloud, or pooled: as many
                           # drawn at random from all clouds' points together (DeepFit's release)
+  drop_last: true         # drop an epoch's last partial training batch (DeepFit's release keeps it: false);
+                          # added after runs were recorded: enters a run's identity only when false
   num_workers: 0
   device: null            # where patches are made: null (the loaders, KD-trees on the CPU), auto (the
                           # training device: k-NN by distances there), or a device name (cpu, cuda:0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
-from ablate.runs.identity import identity_hash, identity_inputs, run_id
+from ablate.runs.identity import ADDED_LATER, identity_hash, identity_inputs, run_id
 from support import compose_run, compose_with_hydra
 
 
@@ -58,6 +58,11 @@ def test_k_on_the_baseline_selects_nothing_and_keeps_the_identity():
     ["datamodule.draws=pooled"],
     ["optimizer.weight_decay=1e-7"],
     ["backbone.stn_init=default"],
+    ["datamodule.drop_last=false"],
+    ["+weighting.init=joint"],
+    ["loss=paper_text"],
+    ["weighting=paper_text"],
+    ["loss.transform_form=frobenius"],
 ])
 def test_settings_a_run_reads_change_the_identity_and_the_folder(other):
     assert identity([*LEARNED, *other]) != identity(LEARNED)
@@ -85,3 +90,54 @@ def test_inputs_are_plain_and_hash_stably():
     assert inputs["selection"] == {"_target_": "ablate.model.selection.TopKSelection", "k": 50}
     assert "progress" not in inputs["data"] and "num_workers" not in inputs["datamodule"]
     assert identity_hash(inputs) == identity_hash(OmegaConf.to_container(OmegaConf.create(inputs)))
+
+
+# Settings added after runs were recorded (identity.ADDED_LATER), as a user sets each: at the
+# value that reproduces the behaviour before it, and at another value.
+ADDED = {
+    "datamodule.drop_last": ("datamodule.drop_last={}", True, False),
+    "weighting.init": ("+weighting.init={}", "split", "joint"),
+    "compile": ("compile={}", False, True),
+}
+
+
+def test_every_setting_added_later_is_covered_here():
+    assert set(ADDED) == set(ADDED_LATER)
+    assert all(ADDED_LATER[key] == before for key, (_, before, _) in ADDED.items())
+
+
+@pytest.mark.parametrize("key", sorted(ADDED))
+def test_a_setting_added_later_keeps_the_identity_at_its_earlier_value_only(key):
+    """At the value that gives the behaviour from before the key existed, the run is the run
+    recorded without the key (same identity, same folder); another value is another run."""
+    override, before, other = ADDED[key]
+    as_set = override.format(str(before).lower())
+    assert identity([*LEARNED, as_set]) == identity(LEARNED)
+    assert folder([*LEARNED, as_set]) == folder(LEARNED)
+    changed = override.format(str(other).lower())
+    assert identity([*LEARNED, changed]) != identity(LEARNED)
+    assert folder([*LEARNED, changed]) != folder(LEARNED)
+    assert key.rsplit(".", 1)[-1] not in _section(identity_inputs(compose_run(LEARNED)[0]), key)
+    assert _section(identity_inputs(compose_run([*LEARNED, changed])[0]), key)[key.rsplit(".", 1)[-1]] == other
+
+
+def _section(inputs: dict, key: str) -> dict:
+    """The identity inputs' mapping that holds the dotted ``key``."""
+    for part in key.split(".")[:-1]:
+        inputs = inputs[part]
+    return inputs
+
+
+def test_drop_last_is_a_training_setting():
+    pca = ["+experiment=pca", "budget=smoke"]
+    assert identity([*pca, "datamodule.drop_last=false"]) == identity(pca)
+
+
+def test_the_papers_k_is_the_committed_k_at_256_and_100_at_512():
+    """experiment full and topk default k to the paper's choice for r (resolvers.paper_k): at
+    r = 256 that is the k = 50 their committed runs were made with, so those keep their identity."""
+    for experiment in ("+experiment=topk", "+experiment=full"):
+        assert identity([experiment, "budget=smoke"]) == identity([experiment, "budget=smoke", "k=50"])
+        r512 = [experiment, "budget=smoke", "points_per_patch=512"]
+        assert identity(r512) == identity([*r512, "k=100"]) != identity([*r512, "k=50"])
+        assert compose_run(r512)[0].selection.k == 100

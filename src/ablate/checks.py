@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.config import ConfigError, choice, integer, number
+from ablate.config import ConfigError, boolean, choice, integer, number
 from ablate.data.datamodule import DRAWS
 from ablate.geometry.jet import ORDERS
 from ablate.model.backbone import STN_INITS
 from ablate.model.losses import NEIGHBOR_TARGETS, TRANSFORM_FORMS
+from ablate.model.weighting import HEAD_INITS
 
 
 def jet_order(cfg: DictConfig, key: str = "jet_order") -> int:
@@ -37,6 +38,11 @@ def _check_components(cfg: DictConfig) -> None:
                 choice(cfg, f"loss.{key}", allowed)
     if uses("backbone", "ablate.model.backbone.PointNetBackbone") and "stn_init" in cfg.backbone:
         choice(cfg, "backbone.stn_init", STN_INITS)
+    if uses("weighting", "ablate.model.weighting.DeepFitWeighting"):
+        if "init" in cfg.weighting:
+            choice(cfg, "weighting.init", HEAD_INITS)
+        if "offset" in cfg.weighting:
+            number(cfg, "weighting.offset", hint=" (added to every sigmoid weight)")
     if uses("fit", "ablate.model.fit.JetFitter"):
         if "fallback_count" in cfg.fit:
             integer(cfg, "fit.fallback_count", 0, hint=" (weights above fallback_weight needed to keep them)")
@@ -46,6 +52,8 @@ def _check_components(cfg: DictConfig) -> None:
         number(cfg, "optimizer.weight_decay")
     if "draws" in cfg.datamodule:
         choice(cfg, "datamodule.draws", DRAWS)
+    if "drop_last" in cfg.datamodule:
+        boolean(cfg, "datamodule.drop_last", true=" (drop the last partial training batch)", false=" (keep it)")
 
 
 def validate_driving(cfg: DictConfig) -> None:

@@ -16,8 +16,20 @@ def register_resolvers() -> None:
     OmegaConf.register_new_resolver("times", lambda a, b: a * b, replace=True)
     # csv: a list override such as seeds=[0,1,2] becomes the sweep values "0,1,2".
     OmegaConf.register_new_resolver("csv", lambda xs: ",".join(str(x) for x in xs), replace=True)
+    # paper_k: the paper's k for a patch of r points (top-k experiments' default k).
+    OmegaConf.register_new_resolver("paper_k", paper_k, replace=True)
     # run_id: the identity hash of the whole config, for the run folder's name (ablate/runs/identity.py).
     OmegaConf.register_new_resolver("run_id", _run_id, replace=True)
+
+
+def paper_k(r: int) -> int:
+    """The paper's top-k for patches of r points: k = 50 at r = 256 and 100 at r = 512 (Zhou et
+    al. Sec. V-D: "k=50 for 256 points sampled and k=100 for 512 points sampled"). Both keep
+    the same fraction of the patch, 50/256 = 100/512, so another r keeps it too:
+    round(50 r / 256), halves up, at least 1 (r = 128: 25, r = 300: 59, r = 1024: 200)."""
+    if isinstance(r, bool) or not isinstance(r, int) or r < 1:
+        raise ConfigError(f"points_per_patch={r!r}: expected an integer >= 1 (the paper's k is a fraction of it)")
+    return max(1, (50 * r + 128) // 256)
 
 
 def _run_id(*, _root_: DictConfig) -> str:

@@ -136,3 +136,41 @@ def test_incomplete_last_train_batch_is_dropped(tiny_benchmark, tmp_path):
     assert [len(b["index"]) for b in batches] == [16, 16]
     # Evaluation never drops a point.
     assert sum(len(b["index"]) for b in module.test_dataloader()) == sum(len(module.eval_indices(n)) for n in module.test_names)
+
+
+@pytest.mark.parametrize("patches_per_shape, sizes", [(5, [16, 16, 8]), (6, [16, 16, 16]), (4, [16, 16])])
+def test_without_drop_last_an_epoch_keeps_its_partial_last_batch(tiny_benchmark, tmp_path, patches_per_shape, sizes):
+    """datamodule.drop_last=false (DeepFit's release): ceil(P / B) batches, the last one partial;
+    true (the default): floor(P / B). 8 clouds x 5 = 40 patches = 2 x 16 + 8; 8 x 6 = 48 = 3 x 16."""
+    p = 8 * patches_per_shape
+    kept = PatchDataModule(tiny_benchmark, 32, patches_per_shape, 16, seed=3, cache_dir=tmp_path, drop_last=False)
+    dropped = PatchDataModule(tiny_benchmark, 32, patches_per_shape, 16, seed=3, cache_dir=tmp_path)
+    assert [len(b["index"]) for b in kept.train_dataloader()] == sizes
+    assert len(kept.train_dataloader()) == -(-p // 16)
+    assert [len(b["index"]) for b in dropped.train_dataloader()] == [16] * (p // 16)
+    # The same patches in the same order: drop_last only cuts the tail.
+    assert torch.equal(_draw(kept.train_dataloader())[: p // 16 * 16], _draw(dropped.train_dataloader()))
+
+
+def test_without_drop_last_a_last_batch_of_one_patch_is_still_dropped(tiny_benchmark, tmp_path):
+    """BatchNorm cannot train on one patch: 8 x 2 = 16 = 3 x 5 + 1 gives three batches of 5."""
+    module = PatchDataModule(tiny_benchmark, 32, 2, 5, seed=3, cache_dir=tmp_path, drop_last=False)
+    assert [len(b["index"]) for b in module.train_dataloader()] == [5, 5, 5]
+
+
+def test_drop_last_must_be_a_boolean(tiny_benchmark):
+    with pytest.raises(ValueError, match="datamodule.drop_last='no'"):
+        PatchDataModule(tiny_benchmark, 32, 20, 16, drop_last="no")
+
+
+def test_batch_plans_shard_evenly_with_or_without_drop_last():
+    """Under DDP every process gets as many training batches (a step is collective)."""
+    from ablate.data.datamodule import BatchPlan
+
+    pairs = np.column_stack([np.zeros(40, dtype=np.int64), np.arange(40)])
+    for drop_last, per_rank in ((True, 1), (False, 1)):  # 2 full + 1 partial batches of 16, 2 ranks
+        plans = [BatchPlan(lambda _: pairs, 16, False, drop_last=drop_last, shard=(rank, 2), even_shards=True)
+                 for rank in (0, 1)]
+        assert [len(plan) for plan in plans] == [per_rank, per_rank]
+    plans = [BatchPlan(lambda _: pairs, 12, False, drop_last=False, shard=(rank, 2), even_shards=True) for rank in (0, 1)]
+    assert [[len(b) for b in plan] for plan in plans] == [[12, 12], [12, 4]]

@@ -93,3 +93,67 @@ def test_pca_fitter_broadcasts_the_centre_normal(quadric_patches):
     normal, point_normals = PCAFitter()(p, w)
     torch.testing.assert_close(normal, pca_normals(p, w))
     torch.testing.assert_close(point_normals, normal.unsqueeze(1).expand(3, 30, 3))
+
+
+def test_paper_text_weights_are_exactly_the_sigmoid():
+    """weighting=paper_text: w = sigmoid(h) (the paper's Eq.), without DeepFit's + 0.01."""
+    from hydra.utils import instantiate
+    from support import compose_config
+
+    build = instantiate(compose_config(["weighting=paper_text", "backbone.width=0.125"]).weighting)
+    torch.manual_seed(1)
+    head = build(point_dim=8, global_dim=128)
+    torch.manual_seed(1)
+    deepfit = instantiate(compose_config(["backbone.width=0.125"]).weighting)(point_dim=8, global_dim=128)
+    assert head.offset == 0.0 and deepfit.offset == 0.01
+    f, g = torch.randn(4, 20, 8), torch.randn(4, 128)
+    head(f, g)
+    head.eval()
+    b, n, _ = f.shape
+    x = head.point_in(f) + head.global_in(g).unsqueeze(1)
+    x = torch.relu(head.norm_in(x.reshape(b * n, -1)))
+    logits = head.out(head.hidden(x)).reshape(b, n)
+    assert torch.equal(head(f, g), torch.sigmoid(logits))
+    deepfit.load_state_dict(head.state_dict())
+    assert torch.equal(deepfit.eval()(f, g), 0.01 + torch.sigmoid(logits))
+
+
+@pytest.mark.parametrize("width", [1.0, 0.25])
+def test_joint_head_init_is_deepfits_one_layer_over_the_concatenation(width):
+    """weighting.init=joint: the split first layer (W_g, W_p) starts as DeepFit's one layer over
+    the Cg + Cp inputs (1088 = 1024 + 64 at width 1): bound 1/√(Cg + Cp) for every column, and
+    under one seed the very values of a reference nn.Linear(Cg + Cp, out) cut after Cg columns.
+    (The layer has no bias: the BatchNorm after it would cancel one.)"""
+    import math
+
+    from ablate.model.backbone import PointNetBackbone
+
+    net = PointNetBackbone(width=width)  # the head's real input widths
+    cg, cp = net.global_dim, net.point_dim
+    assert (cg, cp) == ((1024, 64) if width == 1.0 else (256, 16))
+    torch.manual_seed(7)
+    head = DeepFitWeighting(point_dim=cp, global_dim=cg, width=width, init="joint")
+    torch.manual_seed(7)
+    reference = torch.nn.Linear(cg + cp, head.point_in.out_features)
+    assert head.global_in.bias is None and head.point_in.bias is None
+    assert torch.equal(head.global_in.weight, reference.weight[:, :cg])
+    assert torch.equal(head.point_in.weight, reference.weight[:, cg:])
+    bound = 1 / math.sqrt(cg + cp)
+    for part in (head.global_in.weight, head.point_in.weight):  # the same distribution in every column
+        assert bound * 0.99 < part.abs().max().item() <= bound
+        assert part.std().item() == pytest.approx(bound / math.sqrt(3), rel=0.03)
+    # The split init (the default) differs: each part has its own bound, 1/√Cg and 1/√Cp.
+    split = DeepFitWeighting(point_dim=cp, global_dim=cg, width=width)
+    assert split.point_in.weight.abs().max().item() > 1 / math.sqrt(cg + cp) * 2
+    assert split.point_in.weight.abs().max().item() <= 1 / math.sqrt(cp)
+    assert split.global_in.weight.abs().max().item() <= 1 / math.sqrt(cg)
+    # Only the first layer starts otherwise: the layers after it draw the same values.
+    torch.manual_seed(7)
+    split = DeepFitWeighting(point_dim=cp, global_dim=cg, width=width)
+    assert all(torch.equal(a, b) for a, b in zip(split.hidden.parameters(), head.hidden.parameters()))
+    assert torch.equal(split.out.weight, head.out.weight)
+
+
+def test_unknown_head_init_is_refused_by_key():
+    with pytest.raises(ValueError, match="weighting.init='glorot'"):
+        DeepFitWeighting(point_dim=8, global_dim=32, init="glorot")

@@ -137,3 +137,48 @@ def test_orthogonality_error_vanishes_on_rotations_only():
     q, _ = torch.linalg.qr(torch.randn(2, 4, 4))
     assert orthogonality_error(q).item() == pytest.approx(0, abs=1e-6)
     assert orthogonality_error(2 * q).item() > 1
+
+
+def _paper_text_loss(*overrides: str) -> DeepFitLoss:
+    """loss=paper_text as conf/loss/paper_text.yaml (and ``overrides``) builds it."""
+    from hydra.utils import instantiate
+    from support import compose_config
+
+    return instantiate(compose_config(["loss=paper_text", *overrides]).loss)
+
+
+def test_paper_text_loss_terms_match_the_papers_formulas():
+    """loss=paper_text (Sec. IV-F as printed): L_neighbors = (1/k)[−Σ log w̃ + Σ w̃ |N_gt × N_j|]
+    with factors 1 and 1, L_reg = ‖I − A Aᵀ‖_F (not squared) of the feature transform,
+    L = L_center + α1 L_neighbors + α2 L_reg; computed here patch by patch, point by point."""
+    normal, point_normals, gt, own, w, rotation, a = batch(seed=5)
+    loss = _paper_text_loss()
+    assert (loss.alpha1, loss.alpha2, loss.center, loss.consistency, loss.log_weight) == (1, 1, 1, 1, 1)
+    got = loss(output(normal, point_normals, w, {"point": rotation, "feature": a}), gt, own)
+    b, k = w.shape
+    center = neighbors = reg = 0.0
+    for i in range(b):
+        center += torch.linalg.vector_norm(torch.linalg.cross(gt[i], normal[i])) / b
+        log_sum = sum(torch.log(w[i, j]) for j in range(k))
+        sin_sum = sum(w[i, j] * torch.linalg.vector_norm(torch.linalg.cross(gt[i], point_normals[i, j])) for j in range(k))
+        neighbors += (-log_sum + sin_sum) / k / b
+        reg += torch.sqrt(((torch.eye(5) - a[i] @ a[i].T) ** 2).sum()) / b
+    torch.testing.assert_close(got["center"], center)
+    torch.testing.assert_close(got["neighbors"], neighbors)
+    torch.testing.assert_close(got["reg"], reg)
+    torch.testing.assert_close(got["total"], center + neighbors + reg)
+    # α1 and α2 weight their terms.
+    weighted = _paper_text_loss("loss.alpha1=2.0", "loss.alpha2=0.5")(
+        output(normal, point_normals, w, {"point": rotation, "feature": a}), gt, own)
+    torch.testing.assert_close(weighted["total"], center + 2 * neighbors + 0.5 * reg)
+
+
+def test_frobenius_form_is_the_unsquared_norm_with_a_finite_gradient_at_the_identity():
+    _, _, _, _, _, rotation, a = batch(seed=6)
+    expected = torch.stack([torch.linalg.matrix_norm(m @ m.T - torch.eye(5)) for m in a]).mean()
+    torch.testing.assert_close(orthogonality_error(a, "frobenius"), expected)
+    assert orthogonality_error(rotation, "frobenius").item() == pytest.approx(0, abs=1e-6)
+    # A feature transform that starts at the identity (backbone.stn_init=zero) has reg 0 and gradient 0.
+    eye = torch.eye(5).expand(3, 5, 5).clone().requires_grad_(True)
+    orthogonality_error(eye, "frobenius").backward()
+    assert torch.equal(eye.grad, torch.zeros_like(eye))

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from ablate.config import one_of
+from ablate.config import ConfigError, one_of
 from ablate.data.patches import PatchExtractor, Patches, make_patches, nearest_neighbors
 from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
 
@@ -101,15 +101,18 @@ class BatchPlan(Sampler):
     Lightning calls ``loader.sampler.set_epoch(epoch)`` before every epoch (as for a
     DistributedSampler); a loop without a Trainer must do the same to get a fresh draw. (The
     epoch cannot advance on each ``iter()``: a multi-worker DataLoader calls it twice per pass.)
-    shard (rank, world): under several processes (DDP) this process takes batches rank,
-    rank + world, ...; with drop_last every rank gets the same number (a training step is
-    collective), and the last batches that do not fill a round are dropped.
+    drop_last: drop each batch shorter than batch_size; min_size: drop each batch shorter than
+    this. shard (rank, world): under several processes (DDP) this process takes batches rank,
+    rank + world, ...; with even_shards every rank gets the same number (a training step is
+    collective): the last batches that do not fill a round are dropped. even_shards defaults
+    to drop_last.
     """
 
     def __init__(self, draw, batch_size: int, per_shape_batches: bool, drop_last: bool = False,
-                 shard: tuple[int, int] = (0, 1)):
+                 shard: tuple[int, int] = (0, 1), even_shards: bool | None = None, min_size: int = 1):
         self.draw, self.batch_size, self.per_shape = draw, batch_size, per_shape_batches
-        self.drop_last, self.shard = drop_last, shard
+        self.drop_last, self.shard, self.min_size = drop_last, shard, min_size
+        self.even_shards = drop_last if even_shards is None else even_shards
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -120,8 +123,9 @@ class BatchPlan(Sampler):
         groups = np.split(pairs, np.flatnonzero(np.diff(pairs[:, 0])) + 1) if self.per_shape else [pairs]
         batches = [g[i : i + self.batch_size] for g in groups for i in range(0, len(g), self.batch_size) if len(g)]
         rank, world = self.shard
-        if self.drop_last:
-            batches = [b for b in batches if len(b) == self.batch_size]
+        shortest = self.batch_size if self.drop_last else self.min_size
+        batches = [b for b in batches if len(b) >= shortest]
+        if self.even_shards:
             batches = batches[: len(batches) // world * world]
         return batches[rank::world]
 
@@ -143,7 +147,10 @@ class PatchDataModule(lightning.LightningDataModule):
     ``.pidx`` points of a test shape, an int = the first ``eval_points`` entries of each shape's
     ``.pidx`` (already a random draw, the same positions for every cloud built together);
     val_patches_per_shape: a fixed seeded draw per validation cloud (the validation list, or
-    the None-split test shapes if the folder has none); cache_dir: see read_shape; device: None
+    the None-split test shapes if the folder has none); drop_last: True drops an epoch's last
+    training batch when it is shorter than batch_size (floor(P / batch_size) batches of P
+    patches), False keeps it, as DeepFit's release does (ceil; a last batch of a single patch
+    is dropped even so: BatchNorm cannot train on one); cache_dir: see read_shape; device: None
     makes patches in the loaders (KD-trees, CPU, in worker processes if num_workers > 0), "auto"
     on the Trainer's device and any torch device name on that device (module docstring).
     """
@@ -161,8 +168,13 @@ class PatchDataModule(lightning.LightningDataModule):
         cache_dir=None,
         draws: str = "per_shape",
         device: str | None = None,
+        drop_last: bool = True,
     ):
         super().__init__()
+        if not isinstance(drop_last, bool):
+            raise ConfigError(f"datamodule.drop_last={drop_last!r}: expected true (drop the last partial "
+                              "training batch) or false (keep it)")
+        self.drop_last = drop_last
         self.device = device
         self._device_clouds: dict[tuple[str, str], tuple[torch.Tensor, torch.Tensor]] = {}
         self.draws = one_of("datamodule.draws", draws, DRAWS)
@@ -285,9 +297,11 @@ class PatchDataModule(lightning.LightningDataModule):
     def train_dataloader(self) -> DataLoader:
         """A fresh shuffled draw of patches_per_shape points per training cloud every epoch
         (``loader.sampler.set_epoch(epoch)``, which Lightning calls). An incomplete last batch
-        is dropped: the transformers' BatchNorm cannot train on a batch of one patch."""
+        is dropped with drop_last, kept without it unless it holds a single patch (the
+        transformers' BatchNorm cannot train on one); every process gets as many batches."""
         self.setup()
-        plan = BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False, drop_last=True, shard=self._shard())
+        plan = BatchPlan(self._train_pairs, self.batch_size, per_shape_batches=False, drop_last=self.drop_last,
+                         shard=self._shard(), even_shards=True, min_size=2)
         if self.trainer is not None:
             # Lightning iterates (and prefetches) a new loader before its first set_epoch, so a run
             # resumed at epoch e would start with epoch 0's draw: start the plan where Lightning's

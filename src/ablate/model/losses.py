@@ -1,17 +1,24 @@
-"""DeepFit's training loss (paper Sec. IV-F) for unoriented normals, in two variants.
+"""DeepFit's training loss (paper Sec. IV-F) for unoriented normals, in three variants.
 
-``loss=deepfit`` (ablate's default) follows the paper's text; ``loss=deepfit_release`` sets the
-constants and forms of DeepFit's released ``compute_loss`` (sitzikbs/DeepFit, train_n_est.py).
-They differ in three settings of this one class:
+``loss=deepfit`` (ablate's default) follows the paper's text in its terms with DeepFit's constants;
+``loss=deepfit_release`` sets the constants and forms of DeepFit's released ``compute_loss``
+(sitzikbs/DeepFit, train_n_est.py); ``loss=paper_text`` is the paper's formula as printed: factors
+1 on both terms of L_neighbors and L_reg = |I − AAᵀ| as a (not squared) Frobenius norm.
+They differ in these settings of this one class:
 
 - ``center``: the factor of the centre-normal sin loss (release 0.5, the paper's text none);
 - ``neighbor_target``: what each fitted point's jet normal is compared with -- ``center``, the
   query point's ground-truth normal, or ``own``, that point's own ground-truth normal (release);
+- ``consistency`` and ``log_weight``: the factors of mean(w̃ |T × N_j|) and −mean(log w̃) in
+  L_neighbors (DeepFit's 0.25 and 0.05; the paper's text: 1 and 1);
 - ``transform_form``: ``product``, mean((A Aᵀ − I)²), the orthogonality the paper's text names,
-  or ``elementwise``, mean((A ∘ Aᵀ − I)²), the released term; with the weights
+  ``elementwise``, mean((A ∘ Aᵀ − I)²), the released term, or ``frobenius``, the mean over the
+  batch of ‖A Aᵀ − I‖_F, the paper's |I − AAᵀ| as written; with the weights
   ``point_transform`` (the QSTN rotation) and ``feature_transform`` (the 64×64 feature STN).
-  A rotation has A Aᵀ = I exactly, so in the product form the QSTN term is zero and
-  ``loss=deepfit`` gives it weight 0; the elementwise form is not zero for a rotation.
+  A rotation has A Aᵀ = I exactly, so in the product and Frobenius forms the QSTN term is zero
+  and ``loss=deepfit`` and ``loss=paper_text`` give it weight 0 (the Frobenius norm's gradient
+  does not vanish at zero: on the rotation's rounding error it would be noise of unit size);
+  the elementwise form is not zero for a rotation.
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ from ablate.model.precision import full_precision
 from ablate.model.update import take_rows
 
 NEIGHBOR_TARGETS = ("center", "own")
-TRANSFORM_FORMS = ("product", "elementwise")
+TRANSFORM_FORMS = ("product", "elementwise", "frobenius")
 
 
 def sin_angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -34,11 +41,15 @@ def sin_angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 def orthogonality_error(matrix: torch.Tensor, form: str = "product") -> torch.Tensor:
-    """Mean squared entry of A Aᵀ − I (form "product") or A ∘ Aᵀ − I ("elementwise", the
-    released DeepFit term) over a batch (B, d, d): MSE against the identity."""
+    """How far a batch (B, d, d) of matrices A is from orthogonal, a scalar: the mean squared
+    entry of A Aᵀ − I (form "product") or of A ∘ Aᵀ − I ("elementwise", the released DeepFit
+    term), or the mean over the batch of the Frobenius norm ‖A Aᵀ − I‖_F ("frobenius", the
+    paper's |I − AAᵀ|; its gradient is 0 where A Aᵀ = I exactly, e.g. at the start)."""
     eye = torch.eye(matrix.shape[-1], dtype=matrix.dtype, device=matrix.device)
     transposed = matrix.transpose(1, 2)
-    product = matrix @ transposed if form == "product" else matrix * transposed
+    product = matrix * transposed if form == "elementwise" else matrix @ transposed
+    if form == "frobenius":
+        return torch.linalg.matrix_norm(product - eye).mean()
     return (product - eye).square().mean()
 
 

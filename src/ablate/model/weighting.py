@@ -5,7 +5,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ablate.config import one_of
 from ablate.model.backbone import SharedMLP, scaled
+
+HEAD_INITS = ("split", "joint")  # how DeepFitWeighting's first layer starts (weighting.init)
 
 
 class DeepFitWeighting(nn.Module):
@@ -14,16 +17,34 @@ class DeepFitWeighting(nn.Module):
     The first layer of h on the concatenation splits exactly into
     W_g·G + W_p·f_j: the global part (the 1024-wide half) is computed once per
     patch and broadcast over its points instead of being repeated N times.
-    DeepFit adds ``offset`` = 0.01 so no weight reaches zero (its log is regularised).
+    DeepFit adds ``offset`` = 0.01 so no weight reaches zero (its log is regularised); the
+    paper's text has none (offset 0: a weight may then underflow to 0 and its log to −inf,
+    which stops a training with the non-finite-loss error).
+    init: how the split first layer starts. "split": W_g and W_p each as its own nn.Linear
+    (uniform bounds 1/√Cg and 1/√Cp: 1/32 and 1/8 at full width); "joint": as DeepFit's one
+    layer over the Cg + Cp = 1088 inputs, G first, would (bound 1/√1088 for every column):
+    the weight of one nn.Linear(Cg + Cp, 512) drawn at once and cut into W_g = its first Cg
+    columns and W_p = the rest, value for value under the same seed. (DeepFit's layer also has
+    a bias, which the BatchNorm after it cancels; ablate's has none.)
     forward: point_features (B, N, Cp), global_feature (B, Cg) -> weights (B, N).
     """
 
-    def __init__(self, point_dim: int, global_dim: int, width: float = 1.0, offset: float = 0.01):
+    def __init__(self, point_dim: int, global_dim: int, width: float = 1.0, offset: float = 0.01,
+                 init: str = "split"):
         super().__init__()
+        one_of("weighting.init", init, HEAD_INITS)
         s = lambda c: scaled(c, width)  # noqa: E731
         # No biases before BatchNorm (see backbone.py).
-        self.global_in = nn.Linear(global_dim, s(512), bias=False)
-        self.point_in = nn.Linear(point_dim, s(512), bias=False)
+        if init == "split":
+            self.global_in = nn.Linear(global_dim, s(512), bias=False)
+            self.point_in = nn.Linear(point_dim, s(512), bias=False)
+        else:
+            joint = nn.Linear(global_dim + point_dim, s(512), bias=False)  # the one draw
+            self.global_in = nn.utils.skip_init(nn.Linear, global_dim, s(512), bias=False)
+            self.point_in = nn.utils.skip_init(nn.Linear, point_dim, s(512), bias=False)
+            with torch.no_grad():
+                self.global_in.weight.copy_(joint.weight[:, :global_dim])
+                self.point_in.weight.copy_(joint.weight[:, global_dim:])
         self.norm_in = nn.BatchNorm1d(s(512))
         self.hidden = SharedMLP([s(512), s(256), s(128)])
         self.out = nn.Linear(s(128), 1)

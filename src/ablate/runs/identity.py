@@ -7,7 +7,17 @@ What is left out: labels (``name``, ``budget.name``/``description``), the top-le
 run only through the component settings they are interpolated into (so ``k=50`` on the baseline,
 which selects nothing, changes nothing), how a run is shown or driven (progress bars, worker
 counts, where patches are made, checkpoint intervals, ``force``), and keys nobody reads
-(``+foo=1``). ``compile`` enters only when it is on, so that runs without it keep their hashes.
+(``+foo=1``).
+
+Settings added after runs were recorded (:data:`ADDED_LATER`): a new key in a section that enters
+the identity (``datamodule.drop_last``, ``weighting.init``) would change every identity, the
+recorded runs' included, although a run that leaves it at its default computes what it computed
+before the key existed. So each such key is listed with the value that reproduces the behaviour
+from before it, and the identity leaves the key out while it has that value: it enters only
+when set otherwise (and then changes the identity and the folder). ``compile`` is one of them: it
+enters only when on. A key added later goes into ADDED_LATER with that value, in the same change
+that adds it; a value once recorded there is never changed (the runs made without the key
+depend on it).
 
 Three kinds of run have identities, all made here: a run of ``python -m ablate`` (from its
 composed config, :func:`identity_inputs`), an evaluation of a trained run on another benchmark
@@ -44,7 +54,33 @@ NOT_READ = {
     "trainer": ("log_every_n_steps", "enable_progress_bar", "enable_model_summary", "check_val_every_n_epoch"),
 }
 # datamodule keys that only the training reads.
-TRAINING_ONLY = {"datamodule": ("patches_per_shape", "batch_size", "seed", "val_patches_per_shape", "draws")}
+TRAINING_ONLY = {"datamodule": ("patches_per_shape", "batch_size", "seed", "val_patches_per_shape", "draws",
+                                "drop_last")}
+# Settings added after runs were recorded (module docstring): dotted key -> the value that gives
+# the behaviour from before the key existed; the identity leaves the key out at that value.
+ADDED_LATER: dict[str, Any] = {
+    "compile": False,                 # torch.compile the backbone (off: eager, as before)
+    "datamodule.drop_last": True,     # the last partial training batch of an epoch dropped
+    "weighting.init": "split",        # the weight head's first layer initialised as two layers
+}
+
+
+def _same_value(value: Any, before: Any) -> bool:
+    """Whether ``value`` is ADDED_LATER's ``before``: equal, and a bool only where it is one
+    (``1`` is not ``true``: it is refused by the checks, never silently the same run)."""
+    return isinstance(value, bool) == isinstance(before, bool) and value == before
+
+
+def _leave_out_added_later(inputs: dict[str, Any]) -> dict[str, Any]:
+    """``inputs`` without the ADDED_LATER keys that have their earlier value (in place)."""
+    for dotted, before in ADDED_LATER.items():
+        *path, key = dotted.split(".")
+        node: Any = inputs
+        for part in path:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and key in node and _same_value(node[key], before):
+            del node[key]
+    return inputs
 
 
 def data_inputs(data: DictConfig) -> dict[str, Any]:
@@ -62,7 +98,7 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
     Learned runs (``learned: true``): data, the five components, loss, optimizer, scheduler,
     trainer, datamodule and seed. Classic runs: data, the components (the backbone only as
     its target: there is no network, so its width is ignored) and the evaluation settings of
-    the datamodule.
+    the datamodule. A key of ADDED_LATER that has its earlier value is left out.
     """
     learned = boolean(cfg, "learned", true=" (a trained network)", false=" (a classic fit)")
     sections = ("data", *COMPONENT_GROUPS, "datamodule", *(TRAINING if learned else ()))
@@ -85,10 +121,9 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
         inputs["backbone"] = {"_target_": inputs["backbone"].get("_target_")}
     else:
         inputs["seed"] = cfg.seed
-        # Compiled kernels round differently; recorded only when on, so other identities stand.
-        if boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)"):
-            inputs["compile"] = True
-    return inputs
+        # Compiled kernels round differently: a setting of the run (ADDED_LATER: recorded when on).
+        inputs["compile"] = boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)")
+    return _leave_out_added_later(inputs)
 
 
 def evaluation_inputs(source: dict[str, Any], data: dict[str, Any], eval_points: int | None,
