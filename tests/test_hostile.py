@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 from omegaconf import OmegaConf
+from support import REPO, run
 
 from ablate import runs
 from ablate.config import ConfigError
@@ -20,7 +21,6 @@ from ablate.predict import predict
 from ablate.runs.atomic import atomic_write_text
 from ablate.runs.checkpoints import LAST
 from ablate.runs.trained import load_run
-from support import REPO, run
 
 
 class Payload:
@@ -192,3 +192,21 @@ def test_a_path_with_non_ascii_letters_needs_no_quoting(tmp_path):
     done = command("ablate predict", "method=pca", "neighbors=5", f"input={cloud}", f"output={tmp_path / 'n.npy'}")
     assert done.returncode == 0, done.stderr
     assert np.load(tmp_path / "n.npy").shape == (16, 3)
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["+experiment=update", "update_neighbors=1000"], "update_neighbors=1000: a point has only points_per_patch - 1 = 255 "
+                                                      "other points in its patch; give m <= 255"),
+    (["+experiment=update", "update_neighbors=256"], "update_neighbors=256: a point has only"),
+    (["+experiment=update", "update_neighbors=0"], "update_neighbors=0: expected an integer >= 1"),
+    (["+experiment=jet", "neighbors=2", "jet_order=3"], "neighbors=2: a 3-jet has 10 coefficients, so it needs at least "
+                                                        "10 fitted points; give neighbors >= 9 or a lower jet_order"),
+    (["+experiment=full", "k=9", "jet_order=3"], "k=9: a 3-jet has 10 coefficients"),
+])
+def test_values_that_change_nothing_or_cannot_work_are_refused(overrides, message, tmp_path):
+    """m >= r computes what m = r - 1 does under another identity; fewer points than a jet's
+    coefficients fit nothing: both refused in one line naming the key that was typed."""
+    with pytest.raises(ConfigError, match="^" + message.replace("(", r"\(").replace(")", r"\)")):
+        run([*overrides, "budget=smoke"], tmp_path)
+    assert runs.read_summary(tmp_path).status == "failed"  # recorded, like every refused setting of a run
+

@@ -6,7 +6,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ablate.config import ConfigError, boolean, choice, integer, number
 from ablate.data.datamodule import DRAWS
-from ablate.geometry.jet import ORDERS
+from ablate.geometry.jet import ORDERS, num_coefficients
 from ablate.model.backbone import STN_INITS
 from ablate.model.losses import NEIGHBOR_TARGETS, TRANSFORM_FORMS
 from ablate.model.weighting import HEAD_INITS
@@ -73,6 +73,34 @@ def validate_driving(cfg: DictConfig) -> None:
         raise ConfigError(f"datamodule.device={device}: this machine has no CUDA device; use null or auto")
 
 
+def _check_update_neighbors(cfg: DictConfig, r: int) -> None:
+    """The point update reads each point's m nearest neighbours inside its patch: 1 <= m <= r - 1
+    (a larger m would be the same computation as r - 1, recorded as another run)."""
+    if OmegaConf.select(cfg, "update._target_") != "ablate.model.update.PointwiseUpdate":
+        return
+    key = "update_neighbors" if OmegaConf.select(cfg, "update.m") == cfg.get("update_neighbors") else "update.m"
+    m = integer(cfg, key, 1, hint=" (m: the in-patch neighbours each point's update reads)")
+    if m > r - 1:
+        raise ConfigError(f"{key}={m}: a point has only points_per_patch - 1 = {r - 1} other points in its patch; "
+                          f"give m <= {r - 1}")
+
+
+def _check_jet_points(cfg: DictConfig, fitted: int, key: str) -> None:
+    if OmegaConf.select(cfg, "fit._target_") == "ablate.model.fit.JetFitter":
+        check_jet_points(jet_order(cfg, "fit.order"), fitted, key)
+
+
+def check_jet_points(order: int, fitted: int, key: str) -> None:
+    """An n-jet has (n+1)(n+2)/2 coefficients: fewer fitted points leave it underdetermined.
+    ``key`` is what the user set: ``neighbors`` (fitted - 1 of them), ``k`` or ``points_per_patch``."""
+    needed = num_coefficients(order)
+    if fitted < needed:
+        typed = fitted - 1 if key == "neighbors" else fitted
+        least = needed - 1 if key == "neighbors" else needed
+        raise ConfigError(f"{key}={typed}: a {order}-jet has {needed} coefficients, so it needs at least {needed} "
+                          f"fitted points; give {key} >= {least} or a lower jet_order")
+
+
 def validate(cfg: DictConfig) -> None:
     """Checks that need no data; data-dependent checks happen where the data is read.
 
@@ -83,10 +111,14 @@ def validate(cfg: DictConfig) -> None:
     if not cfg.learned:
         integer(cfg, "neighbors", 1, hint=" (neighbours besides the query point)")
     r = integer(cfg, "points_per_patch", 2, hint=" (a patch needs at least 2 points)")
+    fitted, fitted_key = (r, "points_per_patch") if cfg.learned else (r, "neighbors")
     if cfg.selection.get("k") is not None:
         k = integer(cfg, "k", 1, hint=f" (top-k keeps 1..points_per_patch={r} points)")
         if k > r:
             raise ConfigError(f"k={k} is larger than points_per_patch={r}: top-k keeps 1..{r} points")
+        fitted, fitted_key = k, "k"
+    _check_update_neighbors(cfg, r)
+    _check_jet_points(cfg, fitted, fitted_key)
     every = OmegaConf.select(cfg, "checkpoint.every_n_train_steps")
     if every is not None:
         integer(cfg, "checkpoint.every_n_train_steps", 1, hint=" or null (checkpoints at epoch ends only)")

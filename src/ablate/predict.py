@@ -17,7 +17,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from ablate.checks import jet_order
+from ablate.checks import check_jet_points, jet_order
 from ablate.config import ConfigError, boolean, integer
 
 log = logging.getLogger("ablate.predict")
@@ -138,7 +138,9 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarra
     if cfg.method not in ("pca", "jet"):
         raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
     integer(cfg, "neighbors", 1)
-    jet_order(cfg)
+    order = jet_order(cfg)
+    if cfg.method == "jet":
+        check_jet_points(order, cfg.neighbors + 1, "neighbors")
     if cfg.neighbors + 1 > len(points):
         raise ConfigError(f"neighbors={cfg.neighbors}: the cloud has only {len(points)} points")
     normals = estimate_normals(points, cfg.method, neighbors=cfg.neighbors, order=cfg.jet_order)

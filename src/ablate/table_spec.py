@@ -5,6 +5,7 @@ report (which fills them). A malformed file is a ConfigError naming it and the k
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from omegaconf import OmegaConf
@@ -26,6 +27,8 @@ class Column:
     paper: tuple[float, ...] | None = None  # the paper's RMSE: the six splits, then the Average
     paper_improvement: float | None = None  # the paper's "improv." cell (%), if it prints one
     external: str | None = None  # another method's results (`ablate evaluate normals_dir=... label=NAME`)
+    series: str | None = None  # the line of the gain figure the column belongs to (e.g. "256 +update")
+    x: float | None = None  # its position on that figure's x axis (e.g. its train_scale); needs series, baseline
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,10 @@ class TableSpec:
     rows: tuple[str, ...] = SPLITS  # splits, in order; the Average row follows
     improvement_row: bool = False
     references: tuple[Column, ...] = field(default=())  # paper-only columns (no overrides)
+    # The gain figure (columns with series and x): its x axis's label, scale and tick-label suffix.
+    x_label: str | None = None
+    x_log: bool = False
+    x_suffix: str = ""  # "x": ticks "1x", "4x", "16x"
 
 
 def table_spec(name: str, cfg) -> TableSpec:
@@ -89,7 +96,21 @@ def parse_table(name: str, raw: dict, where: str) -> TableSpec:
             raise ConfigError(f"{where}: column {column.label!r} is its own baseline; name another column")
     if not columns:
         raise ConfigError(f"{where}: table.columns is empty")
-    return TableSpec(name, title, columns, seeds, rows, bool(raw.get("improvement_row", False)), references)
+    points = [(c.series, c.x) for c in columns if c.x is not None]
+    twice = sorted({f"{series} at x = {x:g}" for series, x in points if points.count((series, x)) > 1})
+    if twice:
+        raise ConfigError(f"{where}: series {', '.join(twice)}: more than one column; each (series, x) is one point")
+    x_label = raw.get("x_label")
+    if x_label is not None and (not isinstance(x_label, str) or not x_label):
+        raise ConfigError(f"{where}: table.x_label = {x_label!r}: expected a non-empty text")
+    x_log = raw.get("x_log", False)
+    if not isinstance(x_log, bool):
+        raise ConfigError(f"{where}: table.x_log = {x_log!r}: expected true or false")
+    x_suffix = raw.get("x_suffix", "")
+    if not isinstance(x_suffix, str):
+        raise ConfigError(f"{where}: table.x_suffix = {x_suffix!r}: expected a text (e.g. x for ticks 1x, 4x)")
+    return TableSpec(name, title, columns, seeds, rows, bool(raw.get("improvement_row", False)), references,
+                     x_label, x_log, x_suffix)
 
 
 def override_key(override: str) -> str:
@@ -97,14 +118,16 @@ def override_key(override: str) -> str:
     return str(override).split("=", 1)[0].lstrip("+~")
 
 
-_COLUMN_KEYS = {"label", "overrides", "external", "baseline", "paper", "paper_improvement"}
+_COLUMN_KEYS = {"label", "overrides", "external", "baseline", "paper", "paper_improvement", "series", "x"}
+# What a reference column (the paper's numbers only, no runs) cannot have.
+_RUN_KEYS = {"overrides", "baseline", "paper_improvement", "series", "x"}
 
 
 def _column(raw, index: int, where: str, reference: bool = False) -> Column:
     at = f"table.{'references' if reference else 'columns'}[{index}]"
     if not isinstance(raw, dict):
         raise ConfigError(f"{where}: {at} = {raw!r}: expected a mapping with label and overrides")
-    unknown = sorted(set(raw) - (_COLUMN_KEYS - ({"overrides", "baseline", "paper_improvement"} if reference else set())))
+    unknown = sorted(set(raw) - (_COLUMN_KEYS - (_RUN_KEYS if reference else set())))
     if unknown:
         raise ConfigError(f"{where}: {at}: unknown key(s) {unknown}; a column has {', '.join(sorted(_COLUMN_KEYS))}")
     label = raw.get("label")
@@ -133,5 +156,17 @@ def _column(raw, index: int, where: str, reference: bool = False) -> Column:
     improvement = raw.get("paper_improvement")
     if improvement is not None and (isinstance(improvement, bool) or not isinstance(improvement, (int, float))):
         raise ConfigError(f"{where}: {at}.paper_improvement = {improvement!r}: expected a number (%)")
+    series, x = raw.get("series"), raw.get("x")
+    if series is not None and (not isinstance(series, str) or not series):
+        raise ConfigError(f"{where}: {at}.series = {series!r}: expected a non-empty text (the line of the gain figure)")
+    if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0):
+        raise ConfigError(f"{where}: {at}.x = {x!r}: expected a positive number (the column's place on the x axis)")
+    if x is not None and series is None:
+        raise ConfigError(f"{where}: {at}: x needs a series (the line of the gain figure the point belongs to)")
+    if x is not None and raw.get("baseline") is None:
+        raise ConfigError(f"{where}: {at}: x needs a baseline (the figure plots the gain over it)")
+    if series is not None and x is None:
+        raise ConfigError(f"{where}: {at}: series needs an x (the column's place on the x axis)")
     return Column(label, tuple(overrides or ()), raw.get("baseline"), paper,
-                  None if improvement is None else float(improvement), external)
+                  None if improvement is None else float(improvement), external,
+                  series, None if x is None else float(x))

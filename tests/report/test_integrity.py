@@ -3,14 +3,16 @@ and names the file; a truncated results.csv is refused or its partial run flagge
 
 from __future__ import annotations
 
+import hashlib
+
 import pandas as pd
 import pytest
-
-from ablate.report import build_report
-from ablate.cli.report import main
-from ablate.report.collect import SPLITS, collect_status
-
 from runfolders import write_run
+
+from ablate import runs
+from ablate.cli.report import main
+from ablate.report import build_report
+from ablate.report.collect import SPLITS, collect_status
 
 COLUMN = "256 baseline"
 
@@ -90,3 +92,27 @@ def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path,
     cut.write_text("".join(bad))
     assert main(["--from-csv", str(cut), "--out", str(tmp_path / "c")]) == 1
     assert f"{cut} line 6: n_points='many' is not a valid number" in capsys.readouterr().out
+
+
+def test_the_report_refuses_impossible_metrics_and_contradicting_runs(tmp_path):
+    from ablate.runs.folder import metrics_bytes
+
+    root = tmp_path / "runs"
+    a = write_run(root, "meshes/cpu/baseline/a", ["+experiment=baseline"], 0, 10.0)
+    b = write_run(root, "meshes/cpu/baseline/b", ["+experiment=baseline"], 0, 11.0)  # one run, other numbers
+    forged = write_run(root, "meshes/cpu/update/c", ["+experiment=update"], 0, 10.0)
+    frame = pd.read_csv(forged / runs.METRICS_CSV, keep_default_na=False)
+    frame.loc[0, "rmse"] = -15151504.63
+    summary = runs.read_summary(forged)
+    data = metrics_bytes(frame)
+    summary.metrics["sha256"] = hashlib.sha256(data).hexdigest()  # the digest recomputed: a careful forger
+    (forged / runs.METRICS_CSV).write_bytes(data)
+    runs.write_summary(forged, summary)
+    report = build_report(root, tmp_path / "out", data="meshes", budget="cpu", tables=["table3"])
+    assert report.malformed == 1
+    readme = (tmp_path / "out" / "README.md").read_text()
+    assert "rmse=-15151504.63 is outside [0, 90]" in readme
+    table = report.tables[0]
+    assert any(f"contradiction at seed 0: {a.relative_to(root)}, {b.relative_to(root)} are one run with different "
+               "per-shape metrics; none is used" in line for line in table.missing)
+    assert table.metrics["rmse"].text.loc["Average", "256 baseline"] == "—"

@@ -111,6 +111,8 @@ def select_rows(results: pd.DataFrame, spec: TableSpec, column: Column, selector
     chosen, notes = [], []
     for seed, folders in groups:
         folders = list(folders)
+        if not folders:
+            continue
         if len({_numbers(rows[rows["run_dir"] == folder]) for folder in folders}) > 1:
             at = f" at seed {seed}" if first.learned else ""
             notes.append(f"contradiction{at}: {', '.join(folders)} are one run with different per-shape metrics; "
