@@ -59,7 +59,7 @@ def test_k_on_the_baseline_selects_nothing_and_keeps_the_identity():
     ["optimizer.weight_decay=1e-7"],
     ["backbone.stn_init=default"],
     ["datamodule.drop_last=false"],
-    ["+weighting.init=joint"],
+    ["weighting.init=joint"],
     ["loss=paper_text"],
     ["weighting=paper_text"],
     ["loss.transform_form=frobenius"],
@@ -96,7 +96,7 @@ def test_inputs_are_plain_and_hash_stably():
 # value that reproduces the behaviour before it, and at another value.
 ADDED = {
     "datamodule.drop_last": ("datamodule.drop_last={}", True, False),
-    "weighting.init": ("+weighting.init={}", "split", "joint"),
+    "weighting.init": ("weighting.init={}", "split", "joint"),
     "compile": ("compile={}", False, True),
 }
 

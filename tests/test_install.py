@@ -27,7 +27,7 @@ def test_wheel_installed_elsewhere_runs_the_console_script(tiny_data, tmp_path):
     own_site = next((env_dir / "lib").glob("python*/site-packages"))
     (own_site / "running_environment.pth").write_text("\n".join(site.getsitepackages()) + "\n")
     python = env_dir / "bin" / "python"
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps", "--force-reinstall",
                     str(next(wheels.glob("*.whl")))], check=True, capture_output=True, timeout=300)
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from ablate.cli import guarded
 from ablate.config import CONF_DIR
@@ -31,7 +31,8 @@ def task(cfg: DictConfig) -> None:
         write_normals(Path(cfg.output), points, normals)
         log.info("%d normals from %s -> %s (%.1f s)", len(points), source, cfg.output, time.perf_counter() - start)
 
-    code = guarded(body, interrupted=f"interrupted: {cfg.output} was not written")
+    output = OmegaConf.select(cfg, "output", throw_on_missing=False)
+    code = guarded(body, interrupted=f"interrupted: {output} was not written")
     if code:
         sys.exit(code)
 
