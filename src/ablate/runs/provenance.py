@@ -38,7 +38,11 @@ def git_state(cwd: Path | None = None) -> dict[str, Any]:
 
 def git_commit(cwd: Path | None = None) -> str | None:
     """The commit of the code, with '+dirty' when the work tree has changes; None outside git."""
-    state = git_state(cwd)
+    return _commit_text(git_state(cwd))
+
+
+def _commit_text(state: dict[str, Any]) -> str | None:
+    """A git_state as summaries and reports write it: the commit, '+dirty' appended if dirty."""
     if state["commit"] is None:
         return None
     return state["commit"] + ("+dirty" if state["dirty"] else "")
@@ -72,5 +76,4 @@ def machine() -> dict[str, Any]:
 def provenance(code: Path) -> tuple[str | None, dict[str, Any]]:
     """(git_commit, provenance) for a summary: the code at ``code`` and the package versions."""
     state = git_state(code)
-    commit = None if state["commit"] is None else state["commit"] + ("+dirty" if state["dirty"] else "")
-    return commit, {**state, "versions": versions()}
+    return _commit_text(state), {**state, "versions": versions()}

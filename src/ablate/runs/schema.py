@@ -102,10 +102,9 @@ class Summary:
 
 def read_summary(run_dir: Path) -> Summary | None:
     """The record of a run folder; None when it has no readable, well-formed summary.json."""
-    path = Path(run_dir) / SUMMARY
     try:
-        return Summary.from_json(json.loads(path.read_text()), str(path))
-    except (OSError, UnicodeDecodeError, ValueError):  # json's decode error is a ValueError
+        return load_summary(run_dir)
+    except ValueError:
         return None
 
 
