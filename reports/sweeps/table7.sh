@@ -1,14 +1,30 @@
 #!/usr/bin/env bash
-# Table 7's runs (conf/table/table7.yaml) on the mesh benchmark, most informative first: the 4x
-# runs, then the 1x reruns (their committed results, from folders with checkpoints), then 16x.
-# Every step is an ordinary resumable sweep: run this again after a kill and complete runs are
-# skipped, a killed one resumes from its last epoch. The last line is the table's own sweep,
-# which then finds every run complete.
+# Table 7's runs (conf/table/table7.yaml) on the mesh benchmark, ordered so that a session that is
+# cut off has the most informative cells: the x16 baseline and +update first, the r = 512 +update
+# x4 cells, then the rest of x16, then the x1 and x4 runs again (their results are committed in
+# reports/results.csv, but their folders, which item 6's evaluations need, are gone). After each
+# step every complete mesh run is also evaluated on the procedural benchmark's test shapes
+# (issue 20 item 6; no retraining). Every step is an ordinary resumable sweep: run this again
+# after a kill and complete runs and evaluations are skipped, a killed run resumes from its last
+# epoch. The last line is the table's own sweep, which then finds every run complete.
 set -euo pipefail
-sweep() { python -m ablate -m data=meshes "$@"; }
-sweep +experiment=baseline,update,topk,full train_scale=4 seed=0,1
-sweep +experiment=baseline,update points_per_patch=512 train_scale=4 seed=0,1
+sweep() { python -m ablate -m data=meshes "$@"; on_procedural; }
+on_procedural() {
+  python - <<'PY'
+import subprocess, sys
+from ablate.runs.query import runs_frame
+frame = runs_frame("runs/meshes")
+for run in frame[frame.status == "complete"].run:
+    if "/evaluate/" not in run:
+        subprocess.run([sys.executable, "-m", "ablate", "evaluate", f"run=runs/meshes/{run}", "data=procedural"], check=True)
+PY
+}
+sweep +experiment=baseline,update train_scale=16 seed=0
+sweep +experiment=update points_per_patch=512 train_scale=4 seed=0,1
+sweep +experiment=baseline,update train_scale=16 seed=1
+sweep +experiment=topk,full train_scale=16 seed=0,1
 sweep +experiment=baseline,update,topk,full train_scale=1 seed=0,1
 sweep +experiment=baseline,update points_per_patch=512 train_scale=1 seed=0,1
-sweep +experiment=baseline,update,topk,full train_scale=16 seed=0,1
+sweep +experiment=baseline,update,topk,full train_scale=4 seed=0,1
+sweep +experiment=baseline points_per_patch=512 train_scale=4 seed=0,1
 python -m ablate -m data=meshes +table=table7
