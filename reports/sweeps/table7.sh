@@ -4,7 +4,7 @@
 # x4 cells, then the rest of x16, then the x1 and x4 runs again (their results are committed in
 # reports/results.csv, but their folders, which item 6's evaluations need, are gone). After each
 # step every complete mesh run is also evaluated on the procedural benchmark's test shapes
-# (issue 20 item 6; no retraining). Every step is an ordinary resumable sweep: run this again
+# (issue 20 item 6; no retraining), on the first 250 .pidx points as budget=cpu evaluates. Every step is an ordinary resumable sweep: run this again
 # after a kill and complete runs and evaluations are skipped, a killed run resumes from its last
 # epoch. The last line is the table's own sweep, which then finds every run complete.
 set -euo pipefail
@@ -16,7 +16,7 @@ from ablate.runs.query import runs_frame
 frame = runs_frame("runs/meshes")
 for run in frame[frame.status == "complete"].run:
     if "/evaluate/" not in run:
-        subprocess.run([sys.executable, "-m", "ablate", "evaluate", f"run=runs/meshes/{run}", "data=procedural"], check=True)
+        subprocess.run([sys.executable, "-m", "ablate", "evaluate", f"run=runs/meshes/{run}", "data=procedural", "eval_points=250"], check=True)
 PY
 }
 sweep +experiment=baseline,update train_scale=16 seed=0
