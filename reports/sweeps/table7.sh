@@ -11,7 +11,7 @@
 # killed run resumes from its last epoch. The last line is the table's own sweep, which then finds
 # every run complete.
 set -euo pipefail
-sweep() { python -m ablate -m data=meshes "$@"; on_procedural; }
+sweep() { python -m ablate -m data=meshes "$@"; on_procedural || echo "table7.sh: a procedural evaluation failed (above); the sweep goes on"; }
 on_procedural() {
   python - <<'PY'
 import subprocess, sys
