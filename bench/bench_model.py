@@ -1,14 +1,24 @@
-"""Training and inference throughput (patches/s) of the learned estimator on this CPU.
+"""Training and inference throughput (patches/s) of the learned estimator on this CPU, against
+the machine's limit.
 
     python bench/bench_model.py [--threads 2] [--steps 5] [--variants-width 0.25]
+
+Beside patches/s each row gives the FLOPs per patch that torch's flop counter counts (the matrix
+products: mm, addmm, bmm, convolutions, forward and backward; not the elementwise work, the
+top-k, the max-pools or the jet's float64 solve) and the share of this machine's matrix-product
+rate they reach: the FLOP/s of a 2048 x 2048 product at the same thread count, in float32 (and
+bfloat16 for the bf16 rows), measured in every round beside the models, the best of all rounds.
 
 A second table times DeepFit at one width four ways: float32, bf16-mixed (the autocast
 ``+trainer.precision=bf16-mixed`` uses), ``compile=true`` (the backbone under torch.compile)
 and both; compilation happens in the untimed warm-up steps.
 
 Training step: forward + DeepFitLoss + backward + Adam step (train mode).
-Inference: eval-mode forward under no_grad. Reference (DeepFit's release on this
-machine): about 35 patches/s training and 165 patches/s inference at width 1.
+Inference: eval-mode forward under no_grad, as evaluation and ``ablate predict`` run it
+(``fitted_only``: only the top-k points go through the update). Reference (DeepFit's release on
+this machine): about 35 patches/s training and 165 patches/s inference at width 1. The process
+waits as the CLI's do (OMP_WAIT_POLICY=PASSIVE, ablate.cli.prepare_process): with spinning
+OpenMP workers a busy machine cuts inference at 2 threads to a quarter.
 
 Because the machine may be shared, the table also times ``DeepFitReference``, a
 plain transcription of DeepFit's layers (Conv1d on (B, C, N), BatchNorm, ReLU,
@@ -21,8 +31,12 @@ from __future__ import annotations
 import argparse
 import copy
 
+from ablate.cli import prepare_process
+
+prepare_process()  # first, as the CLI does: OpenMP's wait policy before torch loads
 import torch
 from torch import nn
+from torch.utils.flop_counter import FlopCounterMode
 
 from ablate.model import (
     BackboneOutput,
@@ -126,13 +140,30 @@ def timed(step, steps: int, warmup: int) -> float:
     return min(wall_times(step, steps, warmup))
 
 
-def bench(est: NormalEstimator, args, bf16: bool = False) -> tuple[float, float]:
-    """(training, inference) patches per second, under bfloat16 autocast if ``bf16``."""
+MATMUL_SIZE = 2048
+
+
+def matmul_rate(dtype: torch.dtype, steps: int) -> float:
+    """FLOP/s of the fastest of ``steps`` (n x n) @ (n x n) products in ``dtype`` (2 n^3 FLOPs each)."""
+    a, b = (torch.randn(MATMUL_SIZE, MATMUL_SIZE).to(dtype) for _ in range(2))
+    return 2 * MATMUL_SIZE**3 / timed(lambda: a @ b, steps, 1)
+
+
+def peak_rates(args, best: dict[torch.dtype, float]) -> None:
+    """Raise ``best`` (dtype -> FLOP/s) to this round's float32 and bfloat16 product rates."""
+    for dtype in (torch.float32, torch.bfloat16):
+        best[dtype] = max(best.get(dtype, 0.0), matmul_rate(dtype, args.steps))
+
+
+def steps(est: NormalEstimator, args, bf16: bool = False):
+    """(training step, inference step) of ``est`` on one batch, under bfloat16 autocast if ``bf16``;
+    each sets the module's mode it needs."""
     loss_fn = DeepFitLoss()
     optimizer = torch.optim.Adam(est.parameters(), lr=1e-3)
     points, normal = patches(args.batch, args.r)
 
     def train_step():
+        est.train()
         optimizer.zero_grad(set_to_none=True)
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             loss = loss_fn(est(points), normal)["total"]
@@ -140,14 +171,59 @@ def bench(est: NormalEstimator, args, bf16: bool = False) -> tuple[float, float]
         optimizer.step()
 
     def infer_step():
+        est.eval()
         with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            est(points)
+            est(points, fitted_only=True)
 
-    est.train()
-    train = timed(train_step, args.steps, args.warmup)
-    est.eval()
-    infer = timed(infer_step, args.steps, args.warmup)
-    return args.batch / train, args.batch / infer
+    return train_step, infer_step
+
+
+def bench(est: NormalEstimator, args, bf16: bool = False) -> tuple[float, float]:
+    """(training, inference) patches per second, under bfloat16 autocast if ``bf16``."""
+    train_step, infer_step = steps(est, args, bf16)
+    return args.batch / timed(train_step, args.steps, args.warmup), args.batch / timed(infer_step, args.steps, args.warmup)
+
+
+def flops(est: NormalEstimator, args) -> tuple[float, float]:
+    """(training, inference) FLOPs per patch that torch's flop counter counts, on a copy of ``est``
+    (a counted training step also moves the weights)."""
+    counted = []
+    for step in steps(copy.deepcopy(est), args):
+        with FlopCounterMode(display=False) as counter:
+            step()
+        counted.append(counter.get_total_flops() / args.batch)
+    return counted[0], counted[1]
+
+
+def measure(models: dict[str, tuple[NormalEstimator, bool]], args) -> tuple[dict, dict]:
+    """The best (training, inference) patches/s of each model (name -> (estimator, bf16)) over
+    ``args.rounds`` alternating rounds, so that a busy moment does not hit one model only, and the
+    best float32 / bfloat16 product rates (dtype -> FLOP/s), measured in the same rounds."""
+    best: dict[str, tuple[float, float]] = {}
+    peak: dict[torch.dtype, float] = {}
+    for _ in range(args.rounds):
+        peak_rates(args, peak)
+        for name, (est, bf16) in models.items():
+            train, infer = bench(est, args, bf16)
+            old = best.get(name, (0.0, 0.0))
+            best[name] = (max(old[0], train), max(old[1], infer))
+    return best, peak
+
+
+def table(title: str, models: dict, counted: dict[str, tuple[float, float]], args) -> dict[str, tuple[float, float]]:
+    """Measure ``models`` and print their patches/s, counted GFLOP per patch (``counted``: name ->
+    (training, inference) FLOPs) and the share of the product rate of their precision; the best
+    patches/s by name."""
+    best, peak = measure(models, args)
+    print(f"\n{title}; 2048 x 2048 product: float32 {peak[torch.float32] / 1e9:.3g} GFLOP/s, "
+          f"bfloat16 {peak[torch.bfloat16] / 1e9:.3g} GFLOP/s")
+    print(f"{'':<30}{'train':>9}{'GFLOP':>7}{'peak':>6}{'infer':>9}{'GFLOP':>7}{'peak':>6}")
+    for name, (_, bf16) in models.items():
+        rate = peak[torch.bfloat16 if bf16 else torch.float32]
+        cells = "".join(f"{speed:>9.1f}{count / 1e9:>7.3f}{speed * count / rate:>6.0%}"
+                        for speed, count in zip(best[name], counted[name]))
+        print(f"{name:<30}{cells}")
+    return best
 
 
 def main() -> None:
@@ -166,44 +242,31 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    print(f"threads={args.threads} batch={args.batch} r={args.r} jet order={args.order} (patches/s)")
-    models = {("DeepFit reference", 1.0): reference_estimator(args.order)}
+    print(f"threads={args.threads} batch={args.batch} r={args.r} jet order={args.order} (patches/s; GFLOP per patch; "
+          "share of the product rate)")
+    models = {"DeepFit reference, width 1": (reference_estimator(args.order), False)}
     for width in args.widths:
-        models[("DeepFit", width)] = estimator(width, False, args.order, args.k)
-        models[(f"update+top-{args.k}", width)] = estimator(width, True, args.order, args.k)
-    best: dict[tuple[str, float], tuple[float, float]] = {}
-    for _ in range(args.rounds):  # alternate, so that a busy moment does not hit one model only
-        for key, est in models.items():
-            train, infer = bench(est, args)
-            old = best.get(key, (0.0, 0.0))
-            best[key] = (max(old[0], train), max(old[1], infer))
-    print(f"{'model':<22}{'width':>6}{'train':>10}{'infer':>10}")
-    for (name, width), (train, infer) in best.items():
-        print(f"{name:<22}{width:>6}{train:>10.1f}{infer:>10.1f}")
-    if ("DeepFit", 1.0) in best:
-        ref_train, ref_infer = best[("DeepFit reference", 1.0)]
-        train, infer = best[("DeepFit", 1.0)]
+        models[f"DeepFit, width {width:g}"] = (estimator(width, False, args.order, args.k), False)
+        models[f"update+top-{args.k}, width {width:g}"] = (estimator(width, True, args.order, args.k), False)
+    counted = {name: flops(est, args) for name, (est, _) in models.items()}
+    best = table("float32", models, counted, args)
+    if "DeepFit, width 1" in best:
+        (ref_train, ref_infer), (train, infer) = best["DeepFit reference, width 1"], best["DeepFit, width 1"]
         print(f"speed-up at width 1 over the reference: train {train / ref_train:.2f}x, infer {infer / ref_infer:.2f}x")
     if args.variants_width:
         variants(args)
 
 
 def variants(args) -> None:
-    """DeepFit at one width: float32, bf16-mixed, compiled, compiled + bf16-mixed."""
+    """DeepFit at one width: float32, bf16-mixed, compiled, compiled + bf16-mixed (the same
+    counted FLOPs: the flop counter counts the plain model's)."""
     plain = estimator(args.variants_width, False, args.order, args.k)
     compiled = copy.deepcopy(plain)
     compiled.backbone.compile()
-    runs = {"float32": (plain, False), "bf16-mixed": (plain, True),
-            "compile": (compiled, False), "compile + bf16-mixed": (compiled, True)}
-    best: dict[str, tuple[float, float]] = {}
-    for _ in range(args.rounds):
-        for name, (est, bf16) in runs.items():
-            train, infer = bench(est, args, bf16)
-            old = best.get(name, (0.0, 0.0))
-            best[name] = (max(old[0], train), max(old[1], infer))
-    print(f"\nDeepFit, width {args.variants_width}: {'train':>10}{'infer':>10}")
-    for name, (train, infer) in best.items():
-        print(f"{name:<28}{train:>10.1f}{infer:>10.1f}")
+    models = {"float32": (plain, False), "bf16-mixed": (plain, True),
+              "compile": (compiled, False), "compile + bf16-mixed": (compiled, True)}
+    count = flops(plain, args)
+    table(f"DeepFit, width {args.variants_width:g}", models, dict.fromkeys(models, count), args)
 
 
 if __name__ == "__main__":

@@ -89,3 +89,6 @@ hydra:
   job:
     name: run             # the run's log: RUN_DIR/run.log
     chdir: false
+  callbacks:
+    writable:             # a read-only run or sweep folder: one line before Hydra writes there
+      _target_: ablate.cli.writable.WritableOutput

@@ -7,11 +7,13 @@ method: null       # with no run: pca or jet
 neighbors: 18      # classic methods: neighbours besides the point (CGAL's k)
 jet_order: 2       # classic jet: the n-jet order
 chunk: 64          # patches per batch: memory stays the same whatever the cloud's size
+precision: 32      # a run's networks: 32 (float32) or bf16 (bfloat16 autocast; the geometry stays float32/64)
 orient: false      # orient the normals consistently (CGAL's minimum-spanning-tree orientation; pip install cgal)
 orient_neighbors: 18  # the k-NN graph the orientation propagates over
 defaults:
   - override hydra/job_logging: stdout
   - override hydra/hydra_logging: disabled
+  - override hydra/help: predict     # ablate predict --help (conf/hydra/help/predict.yaml)
   - _self_
 hydra:
   run:

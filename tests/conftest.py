@@ -32,3 +32,34 @@ def tiny_data(tmp_path_factory) -> list[str]:
                  "data.validation=[octahedron]"]
     build_procedural(*overrides)
     return overrides
+
+
+# Nothing the suite does may land in the working tree (issue 23): outputs belong under pytest's
+# temporary folders. The tree's state is taken before the first test and compared after the last,
+# in the controlling process (xdist workers carry `workerinput`); a new entry fails the session.
+_NOISE = ("__pycache__", ".pytest_cache", ".egg-info")
+
+
+def _tree_state(root: Path) -> set[str] | None:
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "status", "--porcelain", "--ignored"], cwd=root, capture_output=True,
+                             text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None  # not a git checkout (an installed copy of the tests): nothing to compare
+    return {line for line in out.splitlines() if not any(noise in line for noise in _NOISE)}
+
+
+def pytest_sessionstart(session) -> None:
+    if not hasattr(session.config, "workerinput"):
+        session.config._tree_before = _tree_state(session.config.rootpath)
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    before = getattr(session.config, "_tree_before", None)
+    after = None if before is None else _tree_state(session.config.rootpath)
+    if before is not None and after is not None and after - before:
+        landed = ", ".join(sorted(line[3:] for line in after - before))
+        session.config.get_terminal_writer().line(f"\nerror: the tests left files in the working tree: {landed}", red=True)
+        session.exitstatus = 1

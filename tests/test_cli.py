@@ -7,9 +7,10 @@ import subprocess
 import sys
 
 import pandas as pd
+import torch
 
 from ablate import runs
-from support import REPO
+from support import REPO, commands
 
 
 def ablate(*args: str, module: str = "ablate") -> subprocess.CompletedProcess:
@@ -39,12 +40,78 @@ def test_a_setting_the_run_identity_cannot_read_is_one_line(tmp_path):
         "error: learned='maybe': expected true (a trained network) or false (a classic fit)")
 
 
-def test_lightning_lines_are_logged_once(small_data, tmp_path):
+def test_log_lines_show_once_without_lightnings_banner(small_data, tmp_path):
     result = ablate("+experiment=pca", "budget=smoke", *small_data, f"hydra.run.dir={tmp_path}")
     assert result.returncode == 0, result.stderr
-    lines = [line.split("] - ", 1)[-1] for line in (tmp_path / "run.log").read_text().splitlines()]
-    assert lines.count("GPU available: False, used: False") == 1
-    assert (result.stdout + result.stderr).count("GPU available: False") == 1
+    log, console = (tmp_path / "run.log").read_text(), result.stdout + result.stderr
+    for text in (log, console):
+        assert text.count(f"Average RMSE {runs.read_summary(tmp_path).average['rmse']:.2f} deg -> {tmp_path}") == 1
+        assert not [noise for noise in ("GPU available", "TPU available", "💡") if noise in text]
+
+
+HELP_PAGES = {  # the command -> what its page must show (its settings, an example), what it must not
+    "--help": (["predict", "evaluate", "build", "report", "runs", "sheet", "-sc install=bash"], ["input:", "backbone:"]),
+    "train --help": (["backbone:", "datamodule:", "experiment:", "Examples:"], ["orient_neighbors", "normals_dir"]),
+    "predict --help": (["input: ???", "chunk: 64", "orient_neighbors: 18  # ", "ablate predict method=jet"],
+                       ["backbone", "budget", "datamodule", "normals_dir", "defaults:"]),
+    "evaluate --help": (["normals_dir: null", "runs_dir: runs", "data=pcpnet", "ablate evaluate run="],
+                        ["chunk", "backbone", "datamodule", "defaults:"]),
+    "build --help": (["n_points:", "data.mesh_dir=", "ablate build data=meshes"], ["input:", "backbone", "normals_dir"]),
+    "report --help": (["--from-csv", "--table", "ablate report --runs"], ["input:", "backbone"]),
+    "runs --help": (["--format", "ablate runs show", "KEY=VALUE"], ["input:", "backbone"]),
+    "sheet --help": (["--shapes", "--label", "ablate sheet runs/"], ["input:", "backbone"]),
+}
+
+
+def test_each_help_page_holds_its_own_settings_and_an_example():
+    pages = commands("ablate", [command.split() for command in HELP_PAGES])
+    for (command, (present, absent)), page in zip(HELP_PAGES.items(), pages):
+        assert page.returncode == 0 and not page.stderr, (command, page.stderr)
+        assert [text for text in present if text not in page.stdout] == [], command
+        assert [text for text in absent if text in page.stdout] == [], command
+
+
+def completions(*lines: str) -> list[list[str]]:
+    """What `ablate -sc query=bash` offers for each command line, as Hydra's bash completion asks."""
+    started = [subprocess.Popen([sys.executable, "-m", "ablate", "-sc", "query=bash"], cwd=REPO, text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                env={**os.environ, "COMP_LINE": line, "COMP_POINT": str(len(line))}) for line in lines]
+    answers = [process.communicate(timeout=600) for process in started]
+    assert [err for _, err in answers if err] == []
+    return [out.split() for out, _ in answers]
+
+
+def test_completion_after_a_subcommand_offers_its_own_keys():
+    predict, method, evaluate, data, first, runs_options, train = completions(
+        "ablate predict ", "ablate predict method=jet ch", "ablate evaluate ", "ablate evaluate data=", "ablate pr",
+        "ablate runs --f", "ablate train budget=")
+    assert {"input=", "output=", "run=", "method=", "chunk=", "orient="} <= set(predict)
+    assert not [word for word in predict if word.startswith(("backbone", "budget", "datamodule", "normals_dir"))]
+    assert "chunk=" in method
+    assert {"normals_dir=", "runs_dir=", "data=", "data."} <= set(evaluate) and "chunk=" not in evaluate
+    assert {"data=meshes", "data=pcpnet", "data=procedural"} <= set(data)
+    assert {"predict", "evaluate", "runs"} <= set(first)
+    assert "--format" in runs_options and "--runs" in runs_options
+    assert {"budget=cpu", "budget=smoke"} <= set(train)
+
+
+def test_help_and_classic_predict_import_no_more_than_they_need(tmp_path):
+    cloud = tmp_path / "sphere.xyz"
+    angles = torch.rand(400, 2, generator=torch.Generator().manual_seed(0)) * torch.tensor([3.14159, 6.28318])
+    points = torch.stack([angles[:, 0].sin() * angles[:, 1].cos(), angles[:, 0].sin() * angles[:, 1].sin(),
+                          angles[:, 0].cos()], dim=1)
+    cloud.write_text("\n".join(" ".join(f"{x:.6f}" for x in row) for row in points.tolist()))
+    # Lightning (and what only training and reports read) made unimportable: a classic predict runs.
+    blocked = "import sys; sys.modules.update(dict.fromkeys(['lightning', 'torchmetrics', 'pandas', 'matplotlib'])); "
+    predict = subprocess.run([sys.executable, "-c", blocked + "from ablate.cli import main; main()", "predict",
+                              "method=pca", f"input={cloud}", f"output={tmp_path / 'normals.npy'}"],
+                             cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert predict.returncode == 0, predict.stderr
+    assert (tmp_path / "normals.npy").is_file()
+    listing = subprocess.run([sys.executable, "-c", "import sys; from ablate.cli import main; sys.argv = ['ablate', '--help']; "
+                              "main(); print(sorted({'torch', 'hydra', 'lightning'} & set(sys.modules)))"],
+                             cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert listing.stdout.splitlines()[-1] == "[]", listing.stderr
 
 
 def test_data_folder_without_split_lists(tmp_path):

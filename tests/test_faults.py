@@ -2,9 +2,9 @@
 at several points; the rerun must end complete and correct, or refuse with one clear line.
 
 A process is killed for real: from outside while it trains, or by itself at a chosen point
-(DRIVER wraps one function so that its n-th call ends in SIGKILL, before or after it runs, or so
-that every call first sleeps, which stretches a training in time without changing it). Nothing
-in ablate knows about these tests.
+(DRIVER wraps one function so that its n-th call ends in SIGKILL, or another signal, before or
+after it runs, or so that every call first sleeps, which stretches a training in time without
+changing it). Nothing in ablate knows about these tests.
 """
 
 from __future__ import annotations
@@ -39,15 +39,18 @@ for parent in parents:
     owner = getattr(owner, parent)
 original, calls = getattr(owner, name), [0]
 
+moment, _, signal_name = when.partition(":")  # before|after[:SIGNAL] (SIGKILL unless named), or slow
+sent = getattr(signal, signal_name or "SIGKILL")
+
 def wrapped(*a, **k):
     calls[0] += 1
-    if when == "slow":
+    if moment == "slow":
         time.sleep(float(count))
-    if when == "before" and calls[0] == int(count):
-        os.kill(os.getpid(), signal.SIGKILL)
+    if moment == "before" and calls[0] == int(count):
+        os.kill(os.getpid(), sent)
     result = original(*a, **k)
-    if when == "after" and calls[0] == int(count):
-        os.kill(os.getpid(), signal.SIGKILL)
+    if moment == "after" and calls[0] == int(count):
+        os.kill(os.getpid(), sent)
     return result
 
 setattr(owner, name, wrapped)

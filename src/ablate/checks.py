@@ -5,10 +5,9 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from ablate.config import ConfigError, boolean, choice, integer, number
-from ablate.data.datamodule import DRAWS
 from ablate.geometry.jet import ORDERS, num_coefficients
 from ablate.model.backbone import STN_INITS
-from ablate.model.losses import NEIGHBOR_TARGETS, TRANSFORM_FORMS
+from ablate.model.losses import NEIGHBOR_TARGETS, NORMAL_FORMS, TRANSFORM_FORMS
 from ablate.model.weighting import HEAD_INITS
 
 
@@ -22,20 +21,28 @@ def jet_order(cfg: DictConfig, key: str = "jet_order") -> int:
 
 # The settings of ablate's own components, checked when a config uses that component (a user's
 # own component with keys of the same names is left to its own checks).
-_LOSS_WEIGHTS = ("alpha1", "alpha2", "center", "consistency", "log_weight", "point_transform", "feature_transform")
+# The losses': target -> (their weights, their named options and what each allows).
+_LOSSES = {
+    "ablate.model.losses.DeepFitLoss": (
+        ("alpha1", "alpha2", "center", "consistency", "log_weight", "point_transform", "feature_transform"),
+        {"neighbor_target": NEIGHBOR_TARGETS, "transform_form": TRANSFORM_FORMS}),
+    "ablate.model.losses.NormalLoss": (
+        ("center", "iterations", "point_transform", "feature_transform"),
+        {"form": NORMAL_FORMS, "transform_form": TRANSFORM_FORMS}),
+}
 
 
 def _check_components(cfg: DictConfig) -> None:
     def uses(group: str, target: str) -> bool:
         return OmegaConf.select(cfg, f"{group}._target_") == target
 
-    if uses("loss", "ablate.model.losses.DeepFitLoss"):
-        for key in _LOSS_WEIGHTS:
-            if key in cfg.loss:
-                number(cfg, f"loss.{key}")
-        for key, allowed in (("neighbor_target", NEIGHBOR_TARGETS), ("transform_form", TRANSFORM_FORMS)):
-            if key in cfg.loss:
-                choice(cfg, f"loss.{key}", allowed)
+    weights, options = _LOSSES.get(OmegaConf.select(cfg, "loss._target_"), ((), {}))
+    for key in weights:
+        if key in cfg.loss:
+            number(cfg, f"loss.{key}")
+    for key, allowed in options.items():
+        if key in cfg.loss:
+            choice(cfg, f"loss.{key}", allowed)
     if uses("backbone", "ablate.model.backbone.PointNetBackbone") and "stn_init" in cfg.backbone:
         choice(cfg, "backbone.stn_init", STN_INITS)
     if uses("weighting", "ablate.model.weighting.DeepFitWeighting"):
@@ -51,6 +58,8 @@ def _check_components(cfg: DictConfig) -> None:
     if "weight_decay" in (cfg.get("optimizer") or {}):
         number(cfg, "optimizer.weight_decay")
     if "draws" in cfg.datamodule:
+        from ablate.data.datamodule import DRAWS  # it imports Lightning, which classic predict never needs
+
         choice(cfg, "datamodule.draws", DRAWS)
     if "drop_last" in cfg.datamodule:
         boolean(cfg, "datamodule.drop_last", true=" (drop the last partial training batch)", false=" (keep it)")
@@ -69,8 +78,14 @@ def validate_driving(cfg: DictConfig) -> None:
         kind = torch.device(device).type
     except (RuntimeError, TypeError):
         raise ConfigError(f"datamodule.device={device!r}: expected null, auto or a torch device (cpu, cuda, cuda:1)") from None
+    if kind not in ("cpu", "cuda"):  # where the patch code runs: meta has no kernels, others are untried
+        raise ConfigError(f"datamodule.device={device}: patches are made on cpu or cuda; use null, auto, cpu or cuda[:N]")
     if kind == "cuda" and not torch.cuda.is_available():
         raise ConfigError(f"datamodule.device={device}: this machine has no CUDA device; use null or auto")
+    index = torch.device(device).index
+    if kind == "cuda" and index is not None and index >= torch.cuda.device_count():
+        raise ConfigError(f"datamodule.device={device}: this machine has {torch.cuda.device_count()} CUDA device(s), "
+                          "cuda:0 first; use null or auto")
 
 
 def _check_update_neighbors(cfg: DictConfig, r: int) -> None:
@@ -101,6 +116,11 @@ def check_jet_points(order: int, fitted: int, key: str) -> None:
                           f"fitted points; give {key} >= {least} or a lower jet_order")
 
 
+# Lightning's precisions that ablate trains in (and their aliases): the networks in 32-bit or under
+# autocast. A "true" half or double precision casts the networks but not the geometry's float32.
+TRAINING_PRECISIONS = ("32-true", "32", "bf16-mixed", "bf16", "16-mixed", "16")
+
+
 def validate(cfg: DictConfig) -> None:
     """Checks that need no data; data-dependent checks happen where the data is read.
 
@@ -119,6 +139,7 @@ def validate(cfg: DictConfig) -> None:
         fitted, fitted_key = k, "k"
     _check_update_neighbors(cfg, r)
     _check_jet_points(cfg, fitted, fitted_key)
+    boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)")
     every = OmegaConf.select(cfg, "checkpoint.every_n_train_steps")
     if every is not None:
         integer(cfg, "checkpoint.every_n_train_steps", 1, hint=" or null (checkpoints at epoch ends only)")
@@ -132,6 +153,11 @@ def validate(cfg: DictConfig) -> None:
         integer(cfg, "trainer.max_epochs", 1)
         integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
         integer(cfg, "datamodule.patches_per_shape", 1)
+        precision = OmegaConf.select(cfg, "trainer.precision")
+        if precision is not None and str(precision) not in TRAINING_PRECISIONS:
+            raise ConfigError(f"trainer.precision={precision!r}: expected {', '.join(TRAINING_PRECISIONS[::2])} (or "
+                              f"{', '.join(TRAINING_PRECISIONS[1::2])}): the geometry keeps float32 (the jet solve float64), so "
+                              "only the networks' precision can change, under autocast")
         _check_components(cfg)
     eval_points = OmegaConf.select(cfg, "datamodule.eval_points")
     if eval_points is not None:

@@ -27,6 +27,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from ablate.config import ConfigError, boolean, integer
+from ablate.model.precision import INFERENCE_PRECISIONS, inference_precision
 from ablate.runs.identity import data_inputs, evaluation_inputs, external_inputs, identity_hash
 from ablate.runs.schema import Summary
 
@@ -55,13 +56,16 @@ def trained_source(cfg: DictConfig) -> Source:
     from ablate.lit import gather_predictions, predict_all
     from ablate.runs.trained import load_run
 
+    precision = inference_precision(cfg)
     trained = load_run(cfg.run)
     summary = trained.summary
-    identity = evaluation_inputs(summary.identity, data_inputs(cfg.data), _eval_points(cfg), trained.checkpoint_sha256)
+    identity = evaluation_inputs(summary.identity, data_inputs(cfg.data), _eval_points(cfg), trained.checkpoint_sha256,
+                                 precision)
 
     def predict(datamodule):
         trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_model_summary=False,
-                            enable_progress_bar=sys.stderr.isatty(), accelerator="cpu", devices=1)
+                            enable_progress_bar=sys.stderr.isatty(), accelerator="cpu", devices=1,
+                            precision=INFERENCE_PRECISIONS[precision])  # autocast around predict_step only
         return gather_predictions(predict_all(trainer, trained.module, datamodule), datamodule)
 
     fields = {"experiment": summary.experiment, "seed": summary.seed, "budget": summary.budget,
@@ -73,7 +77,7 @@ def trained_source(cfg: DictConfig) -> Source:
 
 
 def external_source(cfg: DictConfig) -> Source:
-    from ablate.data.pcpnet import PCPNetFormatError, parse_table
+    from ablate.data.pcpnet import PCPNetFormatError, check_directions, check_indices, parse_table
 
     directory = Path(cfg.normals_dir)
     if not directory.is_dir():
@@ -82,7 +86,9 @@ def external_source(cfg: DictConfig) -> Source:
         raise ConfigError("normals_dir=... needs label=NAME (the table column's `external`) and budget_name=NAME "
                           "(the budget whose tables it joins, e.g. cpu)")
     for key in ("label", "budget_name"):  # they become folder names under runs_dir
-        if not PLAIN_NAME.fullmatch(str(cfg[key])):
+        if not isinstance(cfg[key], str):  # Hydra reads label=nan, =1e3 or =true as a number or a bool
+            raise ConfigError(f"{key}={cfg[key]!r}: expected a name, not a number or a bool; quote it: {key}=\"'NAME'\"")
+        if not PLAIN_NAME.fullmatch(cfg[key]):
             raise ConfigError(f"{key}={cfg[key]!r}: expected a plain name (letters, digits, '.', '_', '-'; not "
                               "starting with '.'), since it names a folder under runs_dir")
 
@@ -93,9 +99,11 @@ def external_source(cfg: DictConfig) -> Source:
             if not path.is_file():
                 raise ConfigError(f"{path}: missing; {directory} must hold NAME.normals for every test shape")
             try:
-                normals = parse_table(path, 3, np.float64)
+                normals = check_directions(path, parse_table(path, 3, np.float64))
                 pidx_path = path.with_suffix(".pidx")
-                index = parse_table(pidx_path, 1, np.int64) if pidx_path.is_file() else np.arange(len(datamodule.cloud(name).points))
+                n = len(datamodule.cloud(name).points)
+                index = (check_indices(pidx_path, parse_table(pidx_path, 1, np.int64), n) if pidx_path.is_file()
+                         else np.arange(n))
             except PCPNetFormatError as err:
                 raise ConfigError(str(err)) from None
             if len(index) != len(normals):
@@ -112,7 +120,10 @@ def external_source(cfg: DictConfig) -> Source:
     # The results' bytes are part of the identity: other files in the same folder are another evaluation.
     digest = hashlib.sha256()
     for path in sorted([*directory.glob("*.normals"), *directory.glob("*.pidx")]):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+        try:
+            digest.update(path.name.encode() + b"\0" + path.read_bytes())
+        except OSError as err:  # a folder, a dangling link, an unreadable file
+            raise ConfigError(f"{path}: cannot read ({err.strerror}); normals_dir must hold readable files") from None
     identity = external_inputs(cfg.label, digest.hexdigest(), data_inputs(cfg.data), _eval_points(cfg))
     fields = {"experiment": "external", "seed": None, "budget": cfg.budget_name, "choices": {"external": cfg.label},
               "source": {"normals_dir": str(directory), "label": cfg.label}}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sys
@@ -16,10 +17,12 @@ from lightning.pytorch.callbacks import Callback, LearningRateMonitor
 from lightning.pytorch.loggers import TensorBoardLogger
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 from ablate.checks import validate, validate_driving
 from ablate.config import ConfigError, boolean, integer
 from ablate.data.benchmark import benchmark_record, ensure_benchmark
+from ablate.data.pcpnet import SPLIT_LABELS
 from ablate.evaluation import evaluate_shapes
 from ablate.lit import NormalEstimationModule, gather_predictions, predict_all
 from ablate.runs.atomic import atomic_write_text
@@ -133,10 +136,7 @@ def _build(cfg: DictConfig, run_dir: Path, identity: str):
         try:  # built once here, so that a bad value is named before any data is read
             module.configure_optimizers()
         except Exception as err:  # noqa: BLE001 - torch raises many kinds for bad settings
-            given = "; ".join(f"{group}.{key}={value!r}" for group in ("optimizer", "scheduler")
-                              for key, value in OmegaConf.to_container(cfg.get(group) or {}, resolve=True).items()
-                              if not key.startswith("_"))
-            raise ConfigError(f"optimizer/scheduler settings ({given}): {err}") from None
+            raise ConfigError(f"optimizer/scheduler settings ({_given(cfg, 'optimizer', 'scheduler')}): {err}") from None
     if module.trainable != cfg.learned:
         raise ConfigError(
             f"learned={cfg.learned} but the estimator has {'' if module.trainable else 'no '}parameters to train: "
@@ -156,7 +156,35 @@ def _build(cfg: DictConfig, run_dir: Path, identity: str):
                           "a lightning.pytorch.callbacks.Callback subclass")
     if not loggers:  # a learning-rate monitor has nowhere to log to: Lightning would refuse the run
         callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]
-    trainer = hydra.utils.instantiate(
+    try:
+        trainer = _trainer(cfg, run_dir, identity, loggers, callbacks)
+    except Exception as err:  # noqa: BLE001 - Lightning raises many kinds for bad trainer settings
+        raise ConfigError(f"trainer settings ({_given(cfg, 'trainer')}): {_reason(err)}") from None
+    return module, datamodule, trainer, root
+
+
+def _given(cfg: DictConfig, *groups: str) -> str:
+    """``group.key=value; ...`` of the settings of ``groups`` (not their ``_target_``), for a message."""
+    return "; ".join(f"{group}.{key}={value!r}" for group in groups
+                     for key, value in OmegaConf.to_container(cfg.get(group) or {}, resolve=True).items()
+                     if not key.startswith("_"))
+
+
+def _cause(err: BaseException) -> BaseException:
+    """The error that says what went wrong: Hydra wraps the error of the object it builds."""
+    while err.__cause__ is not None:
+        err = err.__cause__
+    return err
+
+
+def _reason(err: Exception) -> str:
+    """The first line of what ``err``'s cause says."""
+    cause = _cause(err)
+    return (str(cause).splitlines() or [type(cause).__name__])[0]
+
+
+def _trainer(cfg: DictConfig, run_dir: Path, identity: str, loggers: list, callbacks: list) -> L.Trainer:
+    return hydra.utils.instantiate(
         cfg.trainer,
         default_root_dir=str(run_dir),
         logger=loggers or False,
@@ -164,9 +192,11 @@ def _build(cfg: DictConfig, run_dir: Path, identity: str):
                    *callbacks],
         enable_checkpointing=True,
         enable_progress_bar=OmegaConf.select(cfg, "trainer.enable_progress_bar", default=sys.stderr.isatty()),
+        # Lightning's table of modules (with an empty FLOPs column): the progress callback's first
+        # line gives the parameters instead.
+        enable_model_summary=OmegaConf.select(cfg, "trainer.enable_model_summary", default=False),
         use_distributed_sampler=False,  # the datamodule's batch plans shard themselves (they own the epoch's draw)
     )
-    return module, datamodule, trainer, root
 
 
 def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_dir: Path,
@@ -181,7 +211,7 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
         )
     world = trainer.world_size
     if world > 1:  # every process needs a batch of each loop: Lightning stops on an empty one
-        counts = {"training": batches // world * world, "validation": len(datamodule.val_dataloader()),
+        counts = {"training": batches, "validation": len(datamodule.val_dataloader()),
                   "test": len(datamodule.test_dataloader())}
         short = {loop: count for loop, count in counts.items() if count < world}
         if short:
@@ -191,7 +221,9 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
     if resume is not None:
         log.info("resuming %s from %s (saved in epoch %d at step %d)", run_dir, resume[0].relative_to(run_dir),
                  resume[1]["epoch"], resume[1]["step"])
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
+    # With a progress bar on the console, log lines are written above it (tqdm.write), not into it.
+    with logging_redirect_tqdm() if trainer.progress_bar_callback is not None else contextlib.nullcontext():
+        trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
     if trainer.global_step == 0:
         raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
 
@@ -229,7 +261,8 @@ def write_figures(run_dir: Path, names: list[str], datamodule, predicted: dict, 
     for name in names:
         cloud, index = datamodule.cloud(name), datamodule.eval_indices(name)
         errors = angle_errors(predicted[name], truth[name])
-        emit(figures.error_map(cloud.points, index, errors, name), f"errors/{name}", out / f"{name}_errors.png")
+        title = figures.shape_title(name, figures.split_label(name, datamodule.splits))
+        emit(figures.error_map(cloud.points, index, errors, title), f"errors/{name}", out / f"{name}_errors.png")
         figures.write_error_ply(out / f"{name}_errors.ply", cloud.points[index], errors)
         if module.trainable:
             worst = index[int(np.argmax(errors))]
@@ -240,7 +273,7 @@ def write_figures(run_dir: Path, names: list[str], datamodule, predicted: dict, 
             selected = None if result.selected_index is None else result.selected_index[0].numpy()
             fig = figures.patch_view(result.patch_points[0].numpy(), result.updated_points[0].numpy(),
                                      result.weights[0].numpy(), selected,
-                                     f"{name}, point {worst} (its largest error, {errors.max():.1f}°)")
+                                     f"{title}, point {worst} (its largest error, {errors.max():.1f}°)")
             emit(fig, f"patch/{name}", out / f"{name}_patch.png")
     for board in boards:
         board.flush()
@@ -256,11 +289,7 @@ def _group(cfg: DictConfig, group: str, **kwargs) -> list:
         try:
             built.append(hydra.utils.instantiate(node, **kwargs))
         except Exception as err:  # noqa: BLE001 - a missing optional package, a bad key
-            cause = err
-            while cause.__cause__ is not None:  # Hydra wraps the error that says what is wrong
-                cause = cause.__cause__
-            reason = (str(cause).splitlines() or [type(cause).__name__])[0]
-            hint = ""
+            cause, reason, hint = _cause(err), _reason(err), ""
             if isinstance(cause, ModuleNotFoundError):
                 hint = (f"; install it (pip install \"ablate[{name}]\") or choose another logger" if name in OPTIONAL_LOGGERS
                         else "; is its module on PYTHONPATH?")
@@ -286,10 +315,17 @@ def log_settings(trainer: L.Trainer, summary: Summary) -> None:
             logger.log_hyperparams(params)
 
 
+def split_tag(split: str) -> str:
+    """A split's readable name as a metric key every logger takes (MLflow's names allow no ``(``,
+    ``=`` or ``σ``): ``0.00125`` -> ``low_noise``, ``Gradient`` -> ``gradient``."""
+    return SPLIT_LABELS.get(split, split).split(" (")[0].lower().replace(" ", "_")
+
+
 def log_final(trainer: L.Trainer, summary: Summary) -> None:
-    """Give every logger the run's final test metrics (Average and per-split RMSE)."""
+    """Give every logger the run's final test metrics (Average and per-split RMSE, the splits by
+    :func:`split_tag`)."""
     metrics = {f"test/{metric}": value for metric, value in summary.average.items()}
-    metrics.update({f"test/{split}/rmse": v["rmse"] for split, v in summary.splits.items()})
+    metrics.update({f"test/{split_tag(split)}/rmse": v["rmse"] for split, v in summary.splits.items()})
     for logger in trainer.loggers:
         logger.log_metrics(metrics, step=trainer.global_step)
         logger.save()

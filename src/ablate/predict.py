@@ -9,7 +9,7 @@ patches taken along the cloud's Morton order, so memory does not grow with the c
 from __future__ import annotations
 
 import logging
-from concurrent.futures import ThreadPoolExecutor
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,48 +19,88 @@ from tqdm import tqdm
 
 from ablate.checks import check_jet_points, jet_order
 from ablate.config import ConfigError, boolean, integer
+from ablate.model.precision import inference_precision, networks_in
 
 log = logging.getLogger("ablate.predict")
 
 MAX_CHUNK = 4096  # patches per batch: about 2.5 GB each, one batch in flight per thread
 
 
-def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progress: bool = True) -> np.ndarray:
-    """Unoriented normals (N, 3) float32 of every point of ``points`` (N, 3) from a trained module.
+def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progress: bool = True,
+                    precision: str = "32") -> np.ndarray:
+    """Unoriented normals (N, 3) float32 of every point of ``points`` (N, 3) from a trained module,
+    its networks at ``precision`` (model/precision.py: "32" or "bf16").
 
-    The chunks go to one worker thread per torch thread, each running torch on one thread.
-    The network is many small operations per chunk; split over the cores, each would wake
-    threads that sleep between operations (OMP_WAIT_POLICY=PASSIVE, ablate/__init__.py): about
-    twice as slow on 2 cores (README, bench_predict.py).
+    The chunks go to one worker process per torch thread (forked, so the model and the KD-tree
+    are shared, not copied), each running torch on one thread. The network is many small
+    operations per chunk: split over the cores, each would wake threads that sleep between
+    operations (about twice as slow on 2 cores), and worker threads of one process hand the
+    interpreter lock to each other between operations, which a busy machine turns into a convoy
+    (7x slower beside two busy processes; README, bench_predict.py --busy). A chunk's normals are
+    the same in every bit whichever worker computes it.
     """
-    from ablate.data.patches import PatchExtractor, to_world
+    from ablate.data.patches import PatchExtractor
 
     if len(points) < r:
         raise ConfigError(f"the cloud has {len(points)} points, but the model's patches need r={r}")
     extractor = PatchExtractor(points)
-    extractor.neighbors(extractor.spatial_order[:1], r)  # builds the KD-tree once, before threads share it
+    extractor.neighbors(extractor.spatial_order[:1], r)  # builds the KD-tree once, before workers share it
     normals = np.empty((len(points), 3), dtype=np.float32)
-
-    def predict_chunk(start: int) -> int:
-        query = extractor.spatial_order[start:start + chunk]
-        patches = extractor.extract(query, r)
-        with torch.inference_mode():  # grad mode is per thread
-            out = module.estimator(patches.points, fitted_only=True)
-            normals[query] = to_world(out.normal.float(), patches.rotation).numpy()
-        return len(query)
-
+    workers = torch.get_num_threads()
+    context = _fork_context() if workers > 1 else None
+    global _CHUNK_WORK
+    _CHUNK_WORK = (extractor, module, r, chunk, precision)
     threads = torch.get_num_threads()
-    pool = ThreadPoolExecutor(threads)
     torch.set_num_threads(1)
+    pool = context.Pool(workers, initializer=_worker_start) if context else None
     try:
+        starts = range(0, len(points), chunk)
+        done = pool.imap_unordered(_predict_chunk, starts) if pool else map(_predict_chunk, starts)
         with tqdm(total=len(points), unit="pt", unit_scale=True, desc="normals",
                   disable=None if progress else True) as bar:
-            for done in pool.map(predict_chunk, range(0, len(points), chunk)):
-                bar.update(done)
+            for query, chunk_normals in done:
+                normals[query] = chunk_normals
+                bar.update(len(query))
     finally:
-        pool.shutdown(cancel_futures=True)  # an error or Ctrl-C does not wait for the queued chunks
+        if pool:
+            pool.terminate()  # an error or Ctrl-C does not wait for the queued chunks
         torch.set_num_threads(threads)
+        _CHUNK_WORK = None
     return normals
+
+
+_CHUNK_WORK = None  # (extractor, module, r, chunk, precision) while learned_normals runs; forked workers inherit it
+
+
+def _fork_context():
+    """multiprocessing's fork context, or None where there is none (then chunks run in this process)."""
+    import multiprocessing
+
+    return multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
+
+
+def _worker_start() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it ends the pool
+    if sys.platform == "linux":  # the parent killed (SIGTERM, SIGKILL): end now, not later with a broken-pipe traceback
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    torch.set_num_threads(1)
+
+
+def _predict_chunk(start: int) -> tuple[np.ndarray, np.ndarray]:
+    """(query indices (C,), their normals (C, 3) float32 in the cloud's frame) of the chunk at ``start``."""
+    from ablate.data.patches import to_world
+
+    extractor, module, r, chunk, precision = _CHUNK_WORK
+    query = extractor.spatial_order[start:start + chunk]
+    patches = extractor.extract(query, r)
+    with torch.inference_mode():
+        with networks_in(precision):  # autocast is per thread: entered where the chunk runs; the frame back in float32
+            out = module.estimator(patches.points, fitted_only=True)
+        return query, to_world(out.normal.float(), patches.rotation).numpy()
 
 
 def orient_normals(points: np.ndarray, normals: np.ndarray, k: int) -> np.ndarray:
@@ -100,10 +140,15 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     if chunk > MAX_CHUNK:
         raise ConfigError(f"chunk={chunk}: at most {MAX_CHUNK} patches per batch (each holds about 0.6 MB "
                           "while it is computed); the default 64 is the fastest on a CPU")
+    precision = inference_precision(cfg)
     orient_neighbors = integer(cfg, "orient_neighbors", 1) if boolean(cfg, "orient") else None
     check_output(cfg.output, inputs=(Path(cfg.input),))  # before the normals are computed, not after
     points = read_cloud(cfg.input)
-    normals, source, size = _normals(cfg, points, chunk)
+    # CGAL's search does not stop at the cloud's size (orient_neighbors=1e8 on 3,000 points: over 10 min).
+    if orient_neighbors is not None and orient_neighbors >= len(points):
+        raise ConfigError(f"orient_neighbors={orient_neighbors}: a point of this cloud has at most {len(points) - 1} "
+                          f"neighbours; give orient_neighbors <= {len(points) - 1}")
+    normals, source, size = _normals(cfg, points, chunk, precision)
     _name_degenerate(cfg.input, points, size)
     if cfg.orient:
         normals = orient_normals(points, normals, orient_neighbors)
@@ -125,16 +170,18 @@ def _name_degenerate(path: str, points: np.ndarray, size: int) -> None:
                     "their normals are arbitrary", bad, len(points), size)
 
 
-def _normals(cfg: DictConfig, points: np.ndarray, chunk: int) -> tuple[np.ndarray, str, int]:
-    """(normals, what computed them, the points in each neighbourhood)."""
+def _normals(cfg: DictConfig, points: np.ndarray, chunk: int, precision: str) -> tuple[np.ndarray, str, int]:
+    """(normals, what computed them, the points in each neighbourhood); ``precision`` is that of
+    a trained run's networks (a classic method has none)."""
     from ablate.classic import estimate_normals
 
     if cfg.run is not None:
         from ablate.runs.trained import load_run
 
         trained = load_run(cfg.run)
-        return learned_normals(points, trained.module, trained.points_per_patch, chunk), (
-            f"run {trained.run_dir} (identity {trained.identity})"), trained.points_per_patch
+        return learned_normals(points, trained.module, trained.points_per_patch, chunk, precision=precision), (
+            f"run {trained.run_dir} (identity {trained.identity})"
+            + (", networks in bf16" if precision == "bf16" else "")), trained.points_per_patch
     if cfg.method not in ("pca", "jet"):
         raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
     integer(cfg, "neighbors", 1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.config import ConfigError
+from ablate.config import CONF_DIR, ConfigError
 from ablate.runs.identity import run_id
 
 
@@ -20,6 +20,8 @@ def register_resolvers() -> None:
     OmegaConf.register_new_resolver("paper_k", paper_k, replace=True)
     # run_id: the identity hash of the whole config, for the run folder's name (ablate/runs/identity.py).
     OmegaConf.register_new_resolver("run_id", _run_id, replace=True)
+    # settings_of: a command's settings as its file writes them, comments included (conf/hydra/help/).
+    OmegaConf.register_new_resolver("settings_of", settings_of, replace=True)
 
 
 def paper_k(r: int) -> int:
@@ -41,3 +43,13 @@ def _run_id(*, _root_: DictConfig) -> str:
         return "invalid"
 
 
+def settings_of(name: str) -> str:
+    """conf/NAME.yaml's top-level settings as written there, with their comments, for the command's
+    --help page: every top-level block but ``defaults`` and ``hydra`` (and the file's first comment)."""
+    kept, keep = [], False
+    for line in (CONF_DIR / f"{name}.yaml").read_text().splitlines():
+        if line[:1].isalpha():  # a top-level key starts a block
+            keep = line.split(":", 1)[0] not in ("defaults", "hydra")
+        if keep:
+            kept.append(line)
+    return "\n".join(kept).replace("$", "$$")  # Hydra fills the help template as a string.Template

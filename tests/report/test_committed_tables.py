@@ -28,5 +28,7 @@ def rebuilt(tmp_path_factory) -> Path:
 def test_tables_1_to_3_have_the_committed_numbers(rebuilt, name):
     committed = pd.read_csv(DATA / f"committed_{name}.csv", keep_default_na=False)
     ours = pd.read_csv(rebuilt / f"{name}.csv", keep_default_na=False)
+    # Columns added to a table since that commit (Table 1's other learned families) are not in it.
+    ours = ours[ours["column"].isin(committed["column"])].reset_index(drop=True).astype(committed.dtypes.to_dict())
     assert len(committed) > 200
     pd.testing.assert_frame_equal(ours, committed)

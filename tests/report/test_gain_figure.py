@@ -1,5 +1,7 @@
-"""The gain figure of a table whose columns declare ``series`` and ``x`` (Table 7's): its numbers,
-its files, and the one-line refusals of bad ``series``/``x`` keys."""
+"""A table's figures: the per-table figure (every measured column, the broken axis around an
+outlier, the per-split heat map with readable split names), and the gain figure of a table whose
+columns declare ``series`` and ``x`` (Table 7's): its numbers, its files, and the one-line
+refusals of bad ``series``/``x`` keys."""
 
 from __future__ import annotations
 
@@ -11,10 +13,12 @@ import pandas as pd
 import pytest
 
 from ablate.config import ConfigError
+from ablate.data.pcpnet import SPLIT_LABELS
 from ablate.report import build_report
-from ablate.report.figures import GainPoint, gain_series, seed_gains, write_figure
-from ablate.report.spec import Column, TableConfig, TableSpec, override_key
-from ablate.report.tables import TableResult
+from ablate.report.collect import SPLITS, canonical
+from ablate.report.figures import GainPoint, axis_break, figure_of, gain_series, seed_gains, write_figure
+from ablate.report.spec import Column, Selector, TableConfig, TableSpec, override_key
+from ablate.report.tables import TableResult, build_table
 from runfolders import write_run
 
 TABLE = """# @package _global_
@@ -91,10 +95,88 @@ def test_gains_pair_seeds_and_skip_empty_cells():
     assert seed_gains(seedless, pd.Series({0: 11.5, 1: 11.9})).to_dict() == {0: pytest.approx(0.5), 1: pytest.approx(0.1)}
 
 
+def _built(levels: dict[str, list[float]], paper: dict[str, float] | None = None) -> TableResult:
+    """A table built as the report builds it: column LABEL's run at seed s has every split's RMSE
+    at levels[LABEL][s] (one shape a split); an empty list is a column without runs;
+    paper: LABEL -> the paper's Average."""
+    paper = paper or {}
+    columns = tuple(Column(label, (f"+experiment={label}",), paper=(*[1.0] * len(SPLITS), paper[label])
+                           if label in paper else None) for label in levels)
+    rows = [{"experiment": label, "learned": canonical(True), "seed": seed, "split": split, "shape": f"s_{split}",
+             "rmse": level, "pgp5": 0.5, "pgp10": 0.5, "n_points": 100, "run_dir": f"{label}-s{seed}",
+             "finished": "2025", "git_commit": "c0ffee"}
+            for label, seeds in levels.items() for seed, level in enumerate(seeds) for split in SPLITS]
+    spec = TableSpec("t", "t", columns, seeds=(0, 1))
+    return build_table(spec, pd.DataFrame(rows),
+                       lambda column, seed: Selector({"experiment": column.label}, {"learned": canonical(True)}))
+
+
+def _texts(ax) -> list[str]:
+    return [t.get_text() for t in ax.texts]
+
+
 def test_a_table_without_x_has_no_gain_figure(tmp_path):
-    result = _result({"b": {0: 12.0}, "c": {0: 11.0}}, (Column("b", ()), Column("c", (), "b")))
+    result = _built({"b": [12.0, 12.2], "c": [11.0, 11.2]})
     assert gain_series(result) == {}
     assert [p.name for p in write_figure(result, tmp_path)] == ["t.png", "t.pdf"]
+    _picture(tmp_path / "t.png")
+
+
+def test_every_measured_column_is_a_point_and_a_heat_map_column():
+    """One point per measured column, one without runs included (marked), and a heat map row per
+    split under its readable name; the paper's reference-only columns are not drawn."""
+    result = _built({"base": [11.8, 11.6], "upd": [11.5, 11.3], "none": []}, paper={"base": 11.8})
+    fig = figure_of(result)
+    average, heat = fig.axes[0], fig.axes[1]
+    points = average.containers[0].lines[0]  # the errorbar's markers
+    assert list(points.get_xdata()) == [0, 1, 2]
+    assert np.allclose(points.get_ydata()[:2], [11.7, 11.4]) and np.isnan(points.get_ydata()[2])
+    assert _texts(average) == ["no run"]
+    assert [t.get_text() for t in heat.get_xticklabels()] == ["base", "upd", "none"]
+    assert [t.get_text() for t in heat.get_yticklabels()] == [SPLIT_LABELS[s] for s in SPLITS] + ["Average"]
+    assert heat.images[0].get_array().shape == (len(SPLITS) + 1, 3)
+    cells = _texts(heat)
+    assert cells[:3] == ["11.70", "11.40", "—"] and cells[-3:] == ["11.70", "11.40", "—"]
+    # The best of a row is bold, as in the tables.
+    assert [t.get_fontweight() for t in heat.texts[:3]] == ["normal", "bold", "normal"]
+    crosses = [line for line in average.lines if line.get_marker() == "x"]
+    assert len(crosses) == 1 and crosses[0].get_ydata()[0] == 11.8
+
+
+def test_an_outlier_breaks_the_axis_and_carries_its_value():
+    """Table 6's case: one column ~5 degrees above the others gets a panel of its own, annotated
+    with its value, and the others a panel where their tenths of a degree show."""
+    result = _built({"a": [11.7, 11.8], "b": [11.6, 11.6], "c": [11.9, 12.1], "far": [14.0, 20.0]})
+    fig = figure_of(result)
+    high, low = fig.axes[0], fig.axes[1]
+    assert low.get_ylim()[0] < 11.6 and 12.1 < low.get_ylim()[1] < 12.4  # 0.1 degree: > 1/8 of the panel
+    assert high.get_ylim()[0] > low.get_ylim()[1] and high.get_ylim()[0] < 14.0 and high.get_ylim()[1] > 20.0
+    assert _texts(high) == ["17.00 ± 4.24"]
+    assert not high.spines["bottom"].get_visible() and not low.spines["top"].get_visible()
+    # Without the outlier the axis is one panel: the figure has it and the heat map.
+    assert len(figure_of(_built({"a": [11.7, 11.8], "b": [11.6, 11.6]})).axes) == 3  # + the heat map's colour bar
+
+
+def test_classic_columns_far_above_the_learned_ones_break_the_axis():
+    """Table 1's case: two learned columns and their paper crosses near 11, classic ones 13-22."""
+    levels = {"ours 256": [11.0, 10.9], "ours 512": [11.1, 11.2], "pca": [20.9], "jet": [13.6]}  # classic: one run
+    result = _built(levels, paper={"ours 256": 11.18, "ours 512": 11.13, "pca": 21.97, "jet": 16.29})
+    high, low = figure_of(result).axes[:2]
+    assert 11.18 < low.get_ylim()[1] < 11.5 and high.get_ylim()[0] < 13.6
+    assert sorted(_texts(high)) == ["13.60", "20.90"]
+
+
+@pytest.mark.parametrize("values, expected", [
+    ([11.0, 11.1, 11.2, 17.0], (11.2, 17.0)),  # one far outlier
+    ([11.0, 11.1, 11.2, 13.6, 15.0, 21.0], (11.2, 13.6)),  # a tight group below a spread one
+    ([11.0, 12.5, 14.0, 15.5, 17.0], None),  # evenly spaced: no gap stands out
+    ([11.0, 11.1, 11.2, 13.5], None),  # within BREAK_RANGE: tenths show on one axis
+    ([11.0, 11.6, 12.7, 17.0], (12.7, 17.0)),  # the first gap (11.0-11.6) is too small a share
+    ([5.0, 11.0, 11.1], None),  # a single value below a gap is not a group
+    ([11.0, math.nan, 11.1, 17.0], (11.1, 17.0)),  # NaN (a column without runs) is left out
+])
+def test_axis_break(values, expected):
+    assert axis_break(values) == expected
 
 
 def test_table7_declares_each_gain_point_once():

@@ -78,9 +78,12 @@ def test_a_column_with_a_run_that_recorded_no_commit_gets_a_dagger_and_the_footn
     assert _lines(md).count(NO_COMMIT_NOTE) == 3  # under each metric's table
     assert "‡" not in md.read_text()
     tex = (out / "table2.tex").read_text()
-    assert " & r=256 k=50$^\\dagger$ & " in tex
-    assert tex.count("\\par\\smallskip{\\footnotesize $^\\dagger$ a run of this column recorded no commit "
-                     "(trained outside git): 1 of the table's 4 runs\\par}\n\\end{table}") == 3
+    assert "r=256 k=50$^\\dagger$ & " in tex
+    # Under each float (or part) of our columns, whatever the layout.
+    ours = [f for f in tex.split("\\begin{table}")[1:] if "-paper" not in f and "-significance" not in f]
+    assert len(ours) >= 3 and all("\\par\\smallskip{\\footnotesize $^\\dagger$ a run of this column recorded no "
+                                  "commit (trained outside git): 1 of the table's 4 runs\\par}\n\\end{table}" in f
+                                  for f in ours)
     # The CSV keeps the table file's labels (the keys a reader looks columns up by) and the numbers.
     assert {"r=256 k=50", "r=256 k=256"} <= _csv_labels(out / "table2.csv")
     cells = pd.read_csv(out / "table2.csv", keep_default_na=False, na_values=[""]).set_index(["column", "row", "metric"])
@@ -96,7 +99,7 @@ def test_a_dirty_run_gets_a_double_dagger_and_no_commit_wins_over_dirty(built):
     assert ("† a run of this column recorded no commit (trained outside git): 2 of the table's 8 runs; "
             "‡ a run of this column was trained from a tree with uncommitted changes: 2 of the table's 8 runs"
             ) in _lines(out / "table3.md")
-    assert " & 256 +update+top-k$^\\ddagger$ & " in (out / "table3.tex").read_text()
+    assert "256 +update+top-k$^\\ddagger$ & " in (out / "table3.tex").read_text()
     assert _header(out / "table1.md")[0] == "Ours 256‡"
     assert {"256 baseline", "256 +update", "256 +top-k", "256 +update+top-k"} <= _csv_labels(out / "table3.csv")
     # The significance table names the columns as the table file does.

@@ -71,7 +71,7 @@ def test_missing_cells_marked_and_listed(report):
     assert "r=256 k=50: seed(s) 1 missing" in table2.missing
     # A classic estimator is deterministic: its one run serves every seed.
     assert not any(line.startswith("PCA small") for line in table1.missing)
-    assert table1.cells() == (14, 56)
+    assert table1.cells() == (21, 84)  # Ours 256, PCA small and DeepFit 256 of 12 columns, 7 rows each
 
 
 def test_failed_and_incomplete_runs_listed(report):

@@ -20,7 +20,7 @@ template: |-
   Usage: ablate [train] [group=option ...] [key=value ...]   (same as python -m ablate; the other
   subcommands: ablate --help)
 
-  == Config groups (group=option) ==
+  == Config groups (group=option; +experiment=NAME, and +table=NAME with -m only) ==
   $APP_CONFIG_GROUPS
 
   == The composed config: override any key (key=value) ==

@@ -42,20 +42,48 @@ def guarded(body: Callable[[], int | None], interrupted: str = "interrupted", ev
     Bad settings, bad files and refused run folders (ValueError and its subclasses ConfigError and
     the format errors, RunFolderError, OSError) print ``error: MESSAGE`` and give 2; with
     ``every_error`` any other Exception too (a run, whose folder keeps the traceback). Ctrl-C
-    prints ``interrupted`` (or what the command says it left) and gives 130.
+    prints ``interrupted`` (or what the command says it left) and gives 130; a SIGTERM that
+    Lightning caught, likewise 143.
     """
-    from ablate.runs.folder import RunFolderError
-
-    expected = Exception if every_error else (ValueError, RunFolderError, OSError)
     try:
         return body() or 0
     except KeyboardInterrupt:
         print(interrupted, file=sys.stderr)
         return 130
-    except expected as err:
+    except SystemExit as stop:
+        code = signal_status(stop)
+        if code is None:
+            raise
+        print(interrupted, file=sys.stderr)
+        return code
+    except Exception as err:
+        if not (every_error or _expected(err)):
+            raise
         text = str(err).strip() or type(err).__name__
         print(f"error: {' '.join(text.splitlines())}", file=sys.stderr)
         return 2
+
+
+def signal_status(stop: SystemExit) -> int | None:
+    """130 (Ctrl-C) or 143 (SIGTERM) if Lightning turned that signal into ``stop``, else None.
+
+    Lightning ends a fit or predict on Ctrl-C with SystemExit(1), raised while it handles the
+    KeyboardInterrupt, and on SIGTERM with its SIGTERMException, a SystemExit that exits 0.
+    """
+    if isinstance(stop.__context__, KeyboardInterrupt):
+        return 130
+    exceptions = sys.modules.get("lightning.pytorch.utilities.exceptions")  # only Lightning raises it
+    return 143 if exceptions is not None and isinstance(stop, exceptions.SIGTERMException) else None
+
+
+def _expected(err: Exception) -> bool:
+    """Whether ``err`` is a bad setting, file or run folder (what :func:`guarded` makes one line)."""
+    # A RunFolderError can only come from a loaded ablate.runs.folder: looked up, not imported,
+    # so that a command that never touches a run folder does not load pandas for this check.
+    folder = sys.modules.get("ablate.runs.folder")
+    if isinstance(err, BrokenPipeError):  # the reader of the output went away: main() ends quietly
+        return False
+    return isinstance(err, (ValueError, OSError)) or (folder is not None and isinstance(err, folder.RunFolderError))
 
 
 def quote_non_ascii(args: list[str]) -> list[str]:
@@ -74,22 +102,40 @@ def usage() -> str:
     width = max(map(len, SUBCOMMANDS))
     lines = ["usage: ablate [SUBCOMMAND] [key=value ...]", "", "subcommands:"]
     lines += [f"  {name:<{width}}  {text}" for name, (_, text) in SUBCOMMANDS.items()]
-    lines += ["", "Each subcommand's own page: ablate SUBCOMMAND --help (training's config groups: ablate train --help)."]
+    lines += ["", "Each subcommand's own page: ablate SUBCOMMAND --help (training's config groups: ablate train --help).",
+              'Tab completion, subcommands included: eval "$(ablate -sc install=bash)" (zsh: install=zsh, fish: install=fish).']
     return "\n".join(lines)
 
 
 def main() -> None:
     """The ``ablate`` console script (also ``python -m ablate``)."""
-    prepare_process()
     args = sys.argv[1:]
     if args[:1] in (["--help"], ["-h"]):
         print(usage())
         return
+    prepare_process()
+    if {"-sc", "--shell-completion"} & set(args):
+        from ablate.cli.completion import shell_completion
+
+        sys.exit(shell_completion(args))
     name = args[0] if args and args[0] in SUBCOMMANDS else "train"
     if args and args[0] == name:
         args = args[1:]
-    module = importlib.import_module(f"ablate.cli.{SUBCOMMANDS[name][0]}")
     prog = "ablate" if name == "train" else f"ablate {name}"
     args = quote_non_ascii(args)
-    sys.argv = [prog, *args]
-    sys.exit(module.main(args))
+    # Lightning starts a multi-device run's other processes by running sys.argv[0] again (unless
+    # under python -m): for training it stays the program that runs, not only its name.
+    sys.argv = [sys.argv[0] if name == "train" else prog, *args]
+    try:
+        code = importlib.import_module(f"ablate.cli.{SUBCOMMANDS[name][0]}").main(args)
+    except BrokenPipeError:  # the reader stopped reading (`ablate train --help | head`): not an error
+        # Python flushes stdout again at exit: send that to /dev/null, not into the closed pipe.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 1
+    except (KeyboardInterrupt, SystemExit) as stop:
+        # A signal before a command's own handler (imports, Hydra's composition) or in a sweep (-m).
+        code = 130 if isinstance(stop, KeyboardInterrupt) else signal_status(stop)
+        if code is None:
+            raise
+        print("interrupted", file=sys.stderr)
+    sys.exit(code)

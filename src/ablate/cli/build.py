@@ -11,8 +11,10 @@ from omegaconf import DictConfig
 from ablate.cli import guarded
 from ablate.config import CONF_DIR
 
+CONFIG = "build"  # conf/build.yaml
 
-@hydra.main(config_path=str(CONF_DIR), config_name="build", version_base="1.3")
+
+@hydra.main(config_path=str(CONF_DIR), config_name=CONFIG, version_base="1.3")
 def task(cfg: DictConfig) -> None:
     from ablate.data.benchmark import ensure_benchmark
 

@@ -14,10 +14,12 @@ from omegaconf import DictConfig, OmegaConf
 from ablate.cli import guarded
 from ablate.config import CONF_DIR
 
+CONFIG = "predict"  # conf/predict.yaml
+
 log = logging.getLogger("ablate.predict")
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="predict", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name=CONFIG, version_base="1.3")
 def task(cfg: DictConfig) -> None:
     from ablate.console import quiet_console
     from ablate.data.clouds import write_normals

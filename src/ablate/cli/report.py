@@ -14,9 +14,16 @@ from pathlib import Path
 
 from ablate.cli import guarded
 
+EXAMPLES = """examples:
+  ablate report                                      every table from the run folders under runs/
+  ablate report --runs runs --data meshes --budget cpu --table table3 --out /tmp/report
+  ablate report --from-csv reports/results.csv --out /tmp/report   the tables again from a report's results
+"""
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="ablate report", description=__doc__)
+
+def parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ablate report", description=__doc__, epilog=EXAMPLES,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=Path, default=None,
                         help="folder holding the run folders, searched recursively (default: runs, "
                              "unless --from-csv is given)")
@@ -32,7 +39,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     parser.add_argument("--data", default=None, help="benchmark name (data.name) to report")
     parser.add_argument("--budget", default=None, help="budget name to report")
-    return parser.parse_args(argv)
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from ablate.report import build_report
 
-    args = parse_args(argv)
+    args = parser().parse_args(argv)
     runs = args.runs if args.runs is not None or args.from_csv is not None else Path("runs")
 
     def body() -> int:

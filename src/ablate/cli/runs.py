@@ -25,6 +25,13 @@ KEY_SETTINGS = ("selection.k", "datamodule.points_per_patch", "fit.order", "trai
 USAGE = """ablate runs [--runs DIR] [--format table|csv|json|md] [KEY=VALUE ...]
        ablate runs show RUN
        ablate runs diff A B"""
+EXAMPLES = """examples:
+  ablate runs                                   every run folder under runs/, one line each
+  ablate runs selection=topk seed=0             filtered by a group choice or a setting
+  ablate runs status=failed --format csv        also json, md; --runs DIR for another folder
+  ablate runs show meshes/cpu/topk/r256-k50-o3-s0-34ef6b6657
+  ablate runs diff RUN_A RUN_B                  differing settings, metrics per split, paired test
+"""
 
 
 def table(frame: pd.DataFrame) -> str:
@@ -61,6 +68,16 @@ def resolve(run: str, runs_dir: Path) -> Path:
     raise ConfigError(f"{run}: no such run folder (nor {runs_dir / run}); give a folder `ablate runs` lists")
 
 
+def parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ablate runs", usage=USAGE, description=__doc__.split("\n")[0], epilog=EXAMPLES,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", type=Path, default=Path("runs"), metavar="DIR",
+                        help="the folder the runs were written to (default: runs)")
+    parser.add_argument("--format", choices=("table", "csv", "json", "md"), default="table")
+    parser.add_argument("args", nargs="*", metavar="KEY=VALUE | show RUN | diff A B")
+    return parser
+
+
 def main(argv: list[str]) -> int:
     """Run ``ablate runs ARGV``; its exit status (2 and one line for a missing folder, a bad filter
     or an unreadable run, the message saying the way out)."""
@@ -69,17 +86,13 @@ def main(argv: list[str]) -> int:
 
 def listing(argv: list[str]) -> int:
     """``ablate runs ARGV``; ConfigError for what :func:`main` refuses."""
-    parser = argparse.ArgumentParser(prog="ablate runs", usage=USAGE, description=__doc__.split("\n")[0])
-    parser.add_argument("--runs", type=Path, default=Path("runs"), metavar="DIR",
-                        help="the folder the runs were written to (default: runs)")
-    parser.add_argument("--format", choices=("table", "csv", "json", "md"), default="table")
-    parser.add_argument("args", nargs="*", metavar="KEY=VALUE | show RUN | diff A B")
-    options = parser.parse_intermixed_args(argv)
+    command = parser()
+    options = command.parse_intermixed_args(argv)
     args, runs_dir = options.args, options.runs
     if args and args[0] in ("show", "diff"):
         wanted = 1 if args[0] == "show" else 2
         if len(args) != wanted + 1:
-            parser.error(f"{args[0]} takes {'RUN' if wanted == 1 else 'A B'} (two run folders for diff)")
+            command.error(f"{args[0]} takes {'RUN' if wanted == 1 else 'A B'} (two run folders for diff)")
         paths = [resolve(run, runs_dir) for run in args[1:]]
         try:
             print(show(*paths) if args[0] == "show" else diff(*paths))

@@ -8,14 +8,24 @@ from pathlib import Path
 
 from ablate.cli import guarded
 
+EXAMPLE = """example:
+  ablate sheet runs/meshes/cpu/baseline/RUN runs/meshes/cpu/full/RUN --label baseline --label full \\
+      --shapes star bull --out /tmp/sheet.png
+"""
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="ablate sheet", description=__doc__)
+
+def parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ablate sheet", description=__doc__, epilog=EXAMPLE,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("runs", type=Path, nargs="+", help="run folders (columns of the sheet)")
     parser.add_argument("--shapes", nargs="*", default=None, help="test shapes (rows; default: the first 3 of the first run)")
     parser.add_argument("--label", action="append", default=None, help="a column label per run (default: folder names)")
     parser.add_argument("--out", type=Path, default=Path("reports/error_sheet.png"))
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     labels = args.label or [p.name for p in args.runs]
 
     def body() -> None:

@@ -16,6 +16,8 @@ from omegaconf import DictConfig, OmegaConf
 from ablate.cli import guarded
 from ablate.config import CONF_DIR
 
+CONFIG = "config"  # conf/config.yaml
+
 log = logging.getLogger("ablate")
 
 
@@ -40,7 +42,7 @@ def refuse_unsweepable(cfg: DictConfig, hydra_cfg) -> None:
         sys.exit(2)
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
+@hydra.main(config_path=str(CONF_DIR), config_name=CONFIG, version_base="1.3")
 def task(cfg: DictConfig) -> float:
     """Runs one experiment; returns its Average RMSE (degrees), what a Hydra sweeper such as
     Optuna minimises (NaN for a failed job of a multirun)."""

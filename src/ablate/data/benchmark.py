@@ -28,9 +28,9 @@ from typing import Any
 
 import filelock
 import numpy as np
-from tqdm import tqdm
 
-from ablate.runs.atomic import atomic_write_text
+from ablate import console
+from ablate.runs.atomic import atomic_write_text, remove_leftovers
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
@@ -196,11 +196,11 @@ def build_benchmark(
     if partial.is_file() and not resume:
         _remove_clouds(root, previous)
     atomic_write_text(partial, json.dumps(params, indent=2))
+    remove_leftovers(root)  # a build killed inside a write: its temporary file
 
     clouds, lists = plan_benchmark(train, test, analytic, validation)
     pidx = np.random.default_rng(seed).choice(n_points, n_eval, replace=False).astype(np.int64)
-    # disable=None: the bar shows on a terminal only, not in logs.
-    for cloud in tqdm(clouds, desc=f"building {root.name}", unit="cloud", disable=None if progress else True):
+    for cloud in console.progress(clouds, f"building the benchmark in {root}", "cloud", show=progress):
         if resume and _cloud_done(root, cloud.name):
             continue
         write_shape(root, make_cloud(cloud, shapes[cloud.shape], n_points, seed, pidx))

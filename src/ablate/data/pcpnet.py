@@ -140,6 +140,36 @@ def _line_of(path: Path, row: int) -> int:
     return [i + 1 for i, line in enumerate(_read_lines(path)) if line.strip()][row]
 
 
+def check_directions(path: Path, normals: np.ndarray) -> np.ndarray:
+    """``normals`` (N, 3) parsed from ``path`` if none is zero, else PCPNetFormatError naming its line."""
+    zero = np.linalg.norm(normals, axis=1) < 1e-6
+    if zero.any():
+        raise PCPNetFormatError(
+            f"{path} line {_line_of(path, int(np.argmax(zero)))}: a zero normal "
+            "(no direction to score against); fix or drop that point"
+        )
+    return normals
+
+
+def check_indices(path: Path, pidx: np.ndarray, n: int) -> np.ndarray:
+    """``pidx`` (M,) parsed from ``path`` if each is a point index in [0, n) listed once, else
+    PCPNetFormatError naming the line of the first that is not."""
+    out = (pidx < 0) | (pidx >= n)
+    if out.any():
+        bad = int(np.argmax(out))
+        raise PCPNetFormatError(f"{path} line {_line_of(path, bad)}: expected an index in [0, {n}), got {pidx[bad]}")
+    _, first = np.unique(pidx, return_index=True)
+    if len(first) != len(pidx):
+        repeat = np.ones(len(pidx), dtype=bool)
+        repeat[first] = False
+        i = int(np.argmax(repeat))  # the first entry in file order that repeats an earlier one
+        raise PCPNetFormatError(
+            f"{path} line {_line_of(path, i)}: index {pidx[i]} is listed twice "
+            "(each evaluation point must be listed once)"
+        )
+    return pidx
+
+
 def _parse_shape(root: Path, name: str) -> PointCloud:
     xyz = root / f"{name}.xyz"
     points = parse_table(xyz, 3, np.float64)
@@ -148,29 +178,9 @@ def _parse_shape(root: Path, name: str) -> PointCloud:
     n = len(points)
     if len(normals) != n:
         raise PCPNetFormatError(f"{normals_path}: expected {n} normals (one per point of {xyz.name}), got {len(normals)}")
-    zero = np.linalg.norm(normals, axis=1) < 1e-6
-    if zero.any():
-        raise PCPNetFormatError(
-            f"{normals_path} line {_line_of(normals_path, int(np.argmax(zero)))}: a zero normal "
-            "(no direction to score against); fix or drop that point"
-        )
+    check_directions(normals_path, normals)
     pidx_path = root / f"{name}.pidx"
-    pidx = parse_table(pidx_path, 1, np.int64)
-    out = (pidx < 0) | (pidx >= n)
-    if out.any():
-        bad = int(np.argmax(out))
-        raise PCPNetFormatError(
-            f"{pidx_path} line {_line_of(pidx_path, bad)}: expected an index in [0, {n}), got {pidx[bad]}"
-        )
-    _, first = np.unique(pidx, return_index=True)
-    if len(first) != len(pidx):
-        repeat = np.ones(len(pidx), dtype=bool)
-        repeat[first] = False
-        i = int(np.argmax(repeat))  # the first entry in file order that repeats an earlier one
-        raise PCPNetFormatError(
-            f"{pidx_path} line {_line_of(pidx_path, i)}: index {pidx[i]} is listed twice "
-            "(each evaluation point must be listed once)"
-        )
+    pidx = check_indices(pidx_path, parse_table(pidx_path, 1, np.int64), n)
     curv_path = root / f"{name}.curv"
     curv = None
     if curv_path.exists():

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import inspect
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import torch
@@ -31,6 +31,8 @@ class EstimatorOutput:
         estimator ran with fitted_only (only the fitted points were moved).
     transforms: name -> (B, d, d) the backbone's learned transforms, for the loss's
         orthogonality terms: "point" the QSTN rotation, "feature" the feature STN's matrix.
+    extra_normals: name -> (B, M, 3) further unit normals a fit returns, input frame (e.g. an
+        iterative fit's "iterations", one per iteration); empty for the jet and PCA fits.
     """
 
     normal: torch.Tensor
@@ -42,6 +44,7 @@ class EstimatorOutput:
     transforms: dict[str, torch.Tensor]
     patch_points: torch.Tensor
     updated_points: torch.Tensor | None
+    extra_normals: dict[str, torch.Tensor] = field(default_factory=dict)
 
 
 
@@ -51,12 +54,19 @@ def _build(part: nn.Module | Callable[..., nn.Module], **dims) -> nn.Module:
     return part if isinstance(part, nn.Module) else part(**dims)
 
 
+# What a fit may ask for besides its points and weights, by naming it as a forward parameter:
+# "point_features" (B, K, Cp) the backbone's features of the fitted points, "global_feature"
+# (B, Cg) the patch's. A fit returns (normal, point_normals) or (normal, point_normals,
+# extra_normals), all in the frame of its points; the estimator turns them to the input frame.
+FIT_INPUTS = ("point_features", "global_feature")
+
+
 class NormalEstimator(nn.Module):
     """Patch (B, N, 3), in the local PCA frame with the query at the origin -> EstimatorOutput.
 
     backbone: a PointNetBackbone, or None for classic fits (then weighting must be
-    uniform and update none). weighting and update may be factories taking
-    (point_dim, global_dim) and (feature_dim) respectively.
+    uniform, update none and the fit must ask for no features). weighting, update and fit may
+    be factories taking (point_dim, global_dim), (feature_dim) and (point_dim, global_dim).
     """
 
     def __init__(self, backbone: nn.Module | None, weighting, selection: nn.Module, update, fit: nn.Module):
@@ -70,11 +80,16 @@ class NormalEstimator(nn.Module):
                     "without a backbone there are no features: weighting must be uniform and update none, "
                     f"got {type(self.weighting).__name__} and {type(self.update).__name__}"
                 )
+            self.fit = _build(fit)
         else:
             self.weighting = _build(weighting, point_dim=backbone.point_dim, global_dim=backbone.global_dim)
             self.update = _build(update, feature_dim=backbone.point_dim)
+            self.fit = _build(fit, point_dim=backbone.point_dim, global_dim=backbone.global_dim)
         self.selection = selection
-        self.fit = fit
+        self._fit_inputs = [name for name in FIT_INPUTS if name in inspect.signature(self.fit.forward).parameters]
+        if backbone is None and self._fit_inputs:
+            raise ValueError(f"without a backbone there are no features: {type(self.fit).__name__} asks for "
+                             f"{', '.join(self._fit_inputs)}")
         # An update of the contract before ``rows`` (a user's own module) is asked for every point.
         self._update_takes_rows = "rows" in inspect.signature(self.update.forward).parameters
 
@@ -104,13 +119,17 @@ class NormalEstimator(nn.Module):
             updated_points = self.update(points, features)
             selected_points = take_rows(updated_points, index)
         selected_weights = take_rows(weights, index)
+        offered = {"point_features": lambda: take_rows(features, index), "global_feature": lambda: global_feature}
         with full_precision(selected_points):  # geometry stays float32 under mixed precision (model/precision.py)
-            normal, point_normals = self.fit(selected_points, selected_weights)
+            normal, point_normals, *extra = self.fit(selected_points, selected_weights,
+                                                     **{name: offered[name]() for name in self._fit_inputs})
+            extra_normals = extra[0] if extra else {}
             if rotation is not None:
                 # Points were rotated as p @ R, so a normal n in that frame is n @ Rᵀ in the input frame.
                 back = rotation.transpose(1, 2)
                 normal = (normal.unsqueeze(1) @ back).squeeze(1)
                 point_normals = point_normals @ back
+                extra_normals = {name: value @ back for name, value in extra_normals.items()}
         return EstimatorOutput(
             normal=normal,
             point_normals=point_normals,
@@ -121,6 +140,7 @@ class NormalEstimator(nn.Module):
             transforms=transforms,
             patch_points=patch_points,
             updated_points=updated_points,
+            extra_normals=extra_normals,
         )
 
 

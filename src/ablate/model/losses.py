@@ -19,6 +19,11 @@ They differ in these settings of this one class:
   and ``loss=deepfit`` and ``loss=paper_text`` give it weight 0 (the Frobenius norm's gradient
   does not vanish at zero: on the rotation's rounding error it would be noise of unit size);
   the elementwise form is not zero for a rotation.
+
+``loss=sin`` and ``loss=pcpnet`` are NormalLoss, for estimators whose centre normal is all that is
+trained (``fit=regression``, ``fit=iterative``): the sin loss, or PCPNet's unoriented squared
+distance, on the normal (and, for an iterative fit, optionally on each iteration's), with the same
+L_reg as DeepFitLoss.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ablate.config import one_of
+from ablate.config import ConfigError, one_of
 from ablate.model.estimator import EstimatorOutput
 from ablate.model.precision import full_precision
 from ablate.model.update import take_rows
@@ -51,6 +56,17 @@ def orthogonality_error(matrix: torch.Tensor, form: str = "product") -> torch.Te
     if form == "frobenius":
         return torch.linalg.matrix_norm(product - eye).mean()
     return (product - eye).square().mean()
+
+
+def transform_penalty(transforms: dict[str, torch.Tensor], weights: dict[str, float], form: str,
+                      like: torch.Tensor) -> torch.Tensor:
+    """L_reg = Σ weights[name]·orthogonality_error(A_name, form) over the estimator's transforms
+    (a zero weight skips its term), a scalar of ``like``'s dtype and device."""
+    reg = like.new_zeros(())
+    for name, matrix in transforms.items():
+        if weights[name]:
+            reg = reg + weights[name] * orthogonality_error(matrix.float(), form)
+    return reg
 
 
 class DeepFitLoss(nn.Module):
@@ -96,10 +112,7 @@ class DeepFitLoss(nn.Module):
             w = output.selected_weights
             neighbour_sin = sin_angle(self._neighbor_targets(output, gt, point_normals_gt), output.point_normals)
             neighbors = self.consistency * (w * neighbour_sin).mean() - self.log_weight * w.log().mean()
-            reg = center.new_zeros(())
-            for name, matrix in output.transforms.items():
-                if self.transform_weight[name]:
-                    reg = reg + self.transform_weight[name] * orthogonality_error(matrix.float(), self.transform_form)
+            reg = transform_penalty(output.transforms, self.transform_weight, self.transform_form, center)
             total = self.center * center + self.alpha1 * neighbors + self.alpha2 * reg
         return {"total": total, "center": center, "neighbors": neighbors, "reg": reg}
 
@@ -113,3 +126,53 @@ class DeepFitLoss(nn.Module):
                              "(the batch's point_normals)")
         # The fitted points are the selected ones (all of them where selected_index is None).
         return take_rows(point_normals_gt.to(gt.dtype), output.selected_index)
+
+
+NORMAL_FORMS = ("sin", "unoriented")
+
+
+def normal_error(normal: torch.Tensor, gt: torch.Tensor, form: str) -> torch.Tensor:
+    """The error (...) of unit normals (..., 3) against unit ground truth (..., 3), blind to either
+    sign: "sin" |N̂ × N_gt| (DeepFit's centre term), "unoriented" min(|N̂ − N_gt|², |N̂ + N_gt|²)
+    (PCPNet's ms_euclidean; on unit vectors 2 − 2|cos|)."""
+    if form == "sin":
+        return sin_angle(normal, gt)
+    return torch.minimum((normal - gt).square().sum(-1), (normal + gt).square().sum(-1))
+
+
+class NormalLoss(nn.Module):
+    """L = center·mean E(N̂) + iterations·Σ_{t<T} mean E(N̂_t) + L_reg: the loss of an estimator
+    whose centre normal is trained alone (a regressed normal, an iterative fit), E normal_error
+    in ``form``. The iterations term reads an iterative fit's earlier normals N̂_1..N̂_{T−1}
+    (EstimatorOutput.extra_normals["iterations"], whose last is N̂): with center = iterations = 1,
+    every iteration's normal weighs the same, as Lenssen et al. train. L_reg is DeepFitLoss's
+    (transform_penalty), with the same settings and defaults. Weights and per-point normals are
+    not read.
+    forward: output, normal_gt (B, 3) unit in the input frame, any sign, point_normals_gt ignored
+    -> dict(total, center, reg[, iterations]) of scalar tensors.
+    """
+
+    def __init__(self, form: str = "sin", center: float = 1.0, iterations: float = 0.0,
+                 transform_form: str = "product", point_transform: float = 0.0, feature_transform: float = 0.01):
+        super().__init__()
+        self.form = one_of("loss.form", form, NORMAL_FORMS)
+        self.transform_form = one_of("loss.transform_form", transform_form, TRANSFORM_FORMS)
+        self.center, self.iterations = center, iterations
+        self.transform_weight = {"point": point_transform, "feature": feature_transform}
+
+    def forward(self, output: EstimatorOutput, normal_gt: torch.Tensor,
+                point_normals_gt: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        with full_precision(output.normal):  # the loss in the outputs' float32 under mixed precision
+            gt = normal_gt.to(output.normal.dtype)
+            center = normal_error(output.normal, gt, self.form).mean()
+            reg = transform_penalty(output.transforms, self.transform_weight, self.transform_form, center)
+            losses = {"center": center, "reg": reg}
+            total = self.center * center + reg
+            if self.iterations:
+                if "iterations" not in output.extra_normals:
+                    raise ConfigError(f"loss.iterations={self.iterations} reads each iteration's normal, "
+                                      "which only an iterative fit gives: set fit=iterative or loss.iterations=0")
+                earlier = output.extra_normals["iterations"][:, :-1]
+                losses["iterations"] = normal_error(earlier, gt.unsqueeze(1), self.form).mean(0).sum()
+                total = total + self.iterations * losses["iterations"]
+        return {"total": total, **losses}

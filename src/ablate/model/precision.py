@@ -1,14 +1,37 @@
-"""Mixed precision (``+trainer.precision=bf16-mixed``): under autocast the networks' layers run
-in bfloat16 or float16, but geometry does not. Rotations and their application, the point
-update's neighbour search and offsets, weights, the fit and the loss run in float32 (the jet
-solve in float64, geometry/jet.py), because an 8-bit mantissa moves a patch point by ~0.4% of
-the patch radius and ties the top-k weights."""
+"""Mixed precision (``+trainer.precision=bf16-mixed``; ``precision=bf16`` in ``ablate predict`` and
+``ablate evaluate``): under autocast the networks' layers run in bfloat16 or float16, but geometry
+does not. Rotations and their application, the point update's neighbour search and offsets,
+weights, the fit and the loss run in float32 (the jet solve in float64, geometry/jet.py), because
+an 8-bit mantissa moves a patch point by ~0.4% of the patch radius and ties the top-k weights."""
 
 from __future__ import annotations
 
+import contextlib
+
 import torch
+from omegaconf import DictConfig
+
+from ablate.config import one_of
+
+# Inference precisions, "32" (float32, the default) or "bf16" (the networks under bfloat16 autocast),
+# and Lightning's name of each: a Trainer at "bf16-mixed" enters the same autocast around each step.
+INFERENCE_PRECISIONS = {"32": "32-true", "bf16": "bf16-mixed"}
 
 
 def full_precision(like: torch.Tensor) -> torch.autocast:
     """A context with autocast off on ``like``'s device (a no-op where autocast is not on)."""
     return torch.autocast(like.device.type, enabled=False)
+
+
+def inference_precision(cfg: DictConfig) -> str:
+    """``cfg.precision`` as one of INFERENCE_PRECISIONS (Hydra reads ``precision=32`` as the
+    integer 32), or a ConfigError naming the key."""
+    return one_of("precision", str(cfg.get("precision", "32")), tuple(INFERENCE_PRECISIONS))
+
+
+def networks_in(precision: str) -> contextlib.AbstractContextManager:
+    """The context a CPU inference runs in at ``precision``: bfloat16 autocast for "bf16"; for
+    "32" none at all, so the default computes bit for bit what it did before the setting existed.
+    Autocast is per thread: enter it in the thread that runs the estimator, around the estimator
+    only (patches and frames are geometry)."""
+    return torch.autocast("cpu", dtype=torch.bfloat16) if precision == "bf16" else contextlib.nullcontext()

@@ -9,6 +9,7 @@ from ablate.config import one_of
 from ablate.model.backbone import SharedMLP, scaled
 
 HEAD_INITS = ("split", "joint")  # how DeepFitWeighting's first layer starts (weighting.init)
+HEAD_BLOCK_BYTES = 1 << 21  # the widest activation of an evaluation's block of patches
 
 
 class DeepFitWeighting(nn.Module):
@@ -51,8 +52,20 @@ class DeepFitWeighting(nn.Module):
         self.offset = offset
 
     def forward(self, point_features: torch.Tensor, global_feature: torch.Tensor) -> torch.Tensor:
+        global_part = self.global_in(global_feature).unsqueeze(1)
+        if self.training or torch.is_grad_enabled():
+            return self._weights(point_features, global_part)
+        # In evaluation, a few patches at a time: their (patches * N, 512) activations stay in the
+        # cache through the head's four layers (at width 1, 1.3x faster inference on a CPU). Each
+        # row's bits are those of the whole batch, as in backbone._peak (tests/model/test_weighting.py).
         b, n, _ = point_features.shape
-        x = self.point_in(point_features) + self.global_in(global_feature).unsqueeze(1)
+        step = max(1, HEAD_BLOCK_BYTES // (n * self.norm_in.num_features * point_features.element_size()))
+        return torch.cat([self._weights(p, g) for p, g in zip(point_features.split(step), global_part.split(step))])
+
+    def _weights(self, point_features: torch.Tensor, global_part: torch.Tensor) -> torch.Tensor:
+        """point_features (B, N, Cp), global_part (B, 1, 512) the first layer's global half -> (B, N)."""
+        b, n, _ = point_features.shape
+        x = self.point_in(point_features) + global_part
         x = torch.relu_(self.norm_in(x.reshape(b * n, -1)))
         x = self.out(self.hidden(x)).reshape(b, n)
         return self.offset + torch.sigmoid(x.float())  # float32 weights under mixed precision

@@ -1,4 +1,4 @@
-"""Write built tables as Markdown, LaTeX (booktabs, via pandas' Styler) and CSV, with provenance."""
+"""Write built tables as Markdown, LaTeX (booktabs, laid out to fit a page unscaled) and CSV, with provenance."""
 
 from __future__ import annotations
 
@@ -8,29 +8,35 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
+from ablate.config import ConfigError
 from ablate.runs.atomic import atomic_write_text
 from ablate.runs import git_commit
 
 from .collect import SPLIT_LABELS
 from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, PARTIAL, TableResult
+from .texwidth import TABCOLSEP, TEXT_WIDTH, width
 
-# pdflatex reads UTF-8, but these marks are safer as LaTeX's own spellings (σ has no glyph in
-# LaTeX's default text fonts).
-_LATEX_MARKS = {"±": r"$\pm$", "—": "---", "–": "--", "σ": r"$\sigma$"}
-# Every tabular is scaled down to the text width when wider, never up (graphicx's \resizebox
-# gives its natural width as \width): the LaTeX preamble needs \usepackage{booktabs,graphicx}.
-_FIT_BEGIN = "\\resizebox{\\ifdim\\width>\\linewidth\\linewidth\\else\\width\\fi}{!}{%\n"
-_FIT_END = "}\n"
 # A column label's mark when a run its cells took cannot be traced to committed code: no commit
 # recorded (trained outside git), or a tree with uncommitted changes (``ablate.runs.git_commit``).
 NO_COMMIT, DIRTY = "\u2020", "\u2021"  # †, ‡
 DIRTY_SUFFIX = "+dirty"
-_LATEX_COLUMN_MARKS = {NO_COMMIT: r"$^\dagger$", DIRTY: r"$^\ddagger$"}
-# Captions are not table cells, so Styler does not escape them; these are the characters the
-# captions can hold that LaTeX would misread.
-_CAPTION_ESCAPES = {"%": r"\%", "&": r"\&", "_": r"\_", "#": r"\#"}
+# LaTeX's spelling of each character it would misread, or print as another glyph in its default
+# (OT1) fonts ("<" as "¡", ">" as "¿", "|" as "—"), and of the marks the tables hold (σ has no
+# glyph in those fonts): the .tex needs no font package. "$", "~" and "^" are spelled so that they
+# come from Computer Modern itself: \$, \textasciitilde and \textasciicircum take them from the
+# TS1 fonts, bitmaps that a TeX installation without cm-super must first generate.
+_LATEX_CHARS = {
+    "\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\char36{}", "&": r"\&", "%": r"\%", "#": r"\#",
+    "_": r"\_", "~": r"$\sim$", "^": r"\^{}", "<": r"\textless{}", ">": r"\textgreater{}", "|": r"\textbar{}",
+    "\n": " ",
+    "±": r"$\pm$", "—": "---", "–": "--", "σ": r"$\sigma$", NO_COMMIT: r"$^\dagger$", DIRTY: r"$^\ddagger$",
+}
+# A tabular is never scaled: it is laid out to fit the text block (texwidth.TEXT_WIDTH) at \small.
+# Row labels wrap at spaces past half of it.
+_ROW_LABEL_WIDTH = TEXT_WIDTH / 2
 SIGNIFICANCE_NOTE = (
     f"Paired two-sided Wilcoxon signed-rank test over test shapes on per-shape RMSE "
     f"(averaged over seeds), each column against its baseline column; significant = "
@@ -128,38 +134,103 @@ def labelled(text: pd.DataFrame) -> pd.DataFrame:
     return text.rename(index=SPLIT_LABELS)
 
 
+def latex_text(value: str) -> str:
+    """``value`` as LaTeX that prints it as written ("-{}-": TeX would join "--" into a dash)."""
+    return "".join(_LATEX_CHARS.get(char, char) + ("{}" if char + following == "--" else "")
+                   for char, following in zip(value, value[1:] + " "))
+
+
+def _comment(text: str) -> str:
+    """``text`` as LaTeX comment lines, so that a line break in it cannot end the comment."""
+    return "\n".join(f"% {line}" for line in text.splitlines() or [""])
+
+
+def _wrap(label: str, limit: float) -> list[str]:
+    """``label`` broken at spaces into lines at most ``limit`` pt wide, or as wide as its widest word."""
+    words = label.split(" ")
+    limit = max(limit, *map(width, words))
+    lines: list[str] = []
+    for word in words:
+        if lines and width(f"{lines[-1]} {word}") <= limit:
+            lines[-1] += f" {word}"
+        else:
+            lines.append(word)
+    return lines
+
+
+class _Tabular:
+    """A tabular of display strings, bold where ``bold`` is True, laid out for the text block: row
+    labels wrapped past half of it, each column label on one line or (``wrap``) wrapped to its
+    column's widest cell; ``width``: its natural width (pt), as texwidth estimates it."""
+
+    def __init__(self, text: pd.DataFrame, bold: pd.DataFrame, wrap: bool):
+        self.text, self.bold = text, bold
+        self.rows = [_wrap(str(label), _ROW_LABEL_WIDTH) for label in text.index]
+        self.corner = "" if text.index.name is None else str(text.index.name)
+        widths = [max(width(line) for line in [self.corner, *sum(self.rows, [])])]
+        self.headers = []
+        for label, cells, flags in zip(text.columns, text.to_numpy().T.tolist(), bold.to_numpy().T.tolist()):
+            body = max((width(cell, flag) for cell, flag in zip(cells, flags)), default=0.0)
+            self.headers.append(_wrap(str(label), body if wrap else math.inf))
+            widths.append(max(body, *map(width, self.headers[-1])))
+        self.width = sum(widths) + 2 * TABCOLSEP * len(widths)
+
+    def latex(self) -> str:
+        lines = ["\\begin{tabular}{l" + "r" * self.text.shape[1] + "}", "\\toprule",
+                 " & ".join([latex_text(self.corner), *(_stacked(h, "r", "b") for h in self.headers)]) + " \\\\",
+                 "\\midrule"]
+        for row, cells, flags in zip(self.rows, self.text.to_numpy().tolist(), self.bold.to_numpy().tolist()):
+            shown = [f"\\textbf{{{latex_text(cell)}}}" if flag else latex_text(cell) for cell, flag in zip(cells, flags)]
+            lines.append(" & ".join([_stacked(row, "l", "t"), *shown]) + " \\\\")
+        return "\n".join([*lines, "\\bottomrule", "\\end{tabular}"])
+
+
+def _stacked(lines: list[str], align: str, anchor: str) -> str:
+    """Lines of a cell, one above the other in a tabular of their own when more than one."""
+    if len(lines) == 1:
+        return latex_text(lines[0])
+    return f"\\begin{{tabular}}[{anchor}]{{@{{}}{align}@{{}}}}" + "\\\\".join(map(latex_text, lines)) + "\\end{tabular}"
+
+
+def _fitting(text: pd.DataFrame, bold: pd.DataFrame, transposable: bool) -> list[_Tabular]:
+    """``text`` laid out to fit the text block unscaled, the first of: as it is; where
+    ``transposable`` (rows are splits, columns methods), methods as rows; that split into the
+    fewest parts of consecutive columns, of near-equal counts, each repeating the row labels.
+    Column labels stay on one line in each of these where that fits, else wrap."""
+    layouts = [(text, bold)] + ([(text.T, bold.T)] if transposable else [])
+    for layout in layouts:
+        for wrap in (False, True):
+            if (tabular := _Tabular(*layout, wrap)).width <= TEXT_WIDTH:
+                return [tabular]
+    text, bold = layouts[-1]
+    for count in range(2, text.shape[1] + 1):
+        chunks = np.array_split(np.arange(text.shape[1]), count)
+        for wrap in (False, True):
+            parts = [_Tabular(text.iloc[:, chunk], bold.iloc[:, chunk], wrap) for chunk in chunks]
+            if all(part.width <= TEXT_WIDTH for part in parts):
+                return parts
+    word = max((word for label in [*text.index, *text.columns] for word in str(label).split(" ")), key=width)
+    raise ConfigError(f"table label word {word!r} is {width(word):.0f} pt wide in LaTeX: too wide for one column "
+                      f"of a table in a {TEXT_WIDTH:.0f} pt text block; shorten it in conf/table/")
+
+
 def to_latex(text: pd.DataFrame, bold: pd.DataFrame | None, caption: str, label: str,
-             footnote: str | None = None) -> str:
-    """A booktabs table float of display strings, bold where ``bold`` is True, at most as wide as
-    the text, with ``footnote`` (a line explaining column marks) below the tabular."""
-    styler = text.style.format(_latex_marks, escape="latex").format_index(_latex_marks, escape="latex", axis=0)
-    styler = styler.format_index(lambda v: _replace(v, _LATEX_COLUMN_MARKS), escape="latex", axis=1)
-    if bold is not None:
-        styler = styler.apply(lambda _: bold.map(lambda b: "textbf:--rwrap;" if b else ""),
-                              axis=None)
-    # Wide tables (Table 1 has 22 columns) stay readable in a smaller font.
-    styler = styler.set_table_styles([{"selector": "small", "props": ":;"}])
+             footnote: str | None = None, transposable: bool = False) -> str:
+    """Booktabs table floats of display strings (bold where ``bold`` is True) that fit a one-column
+    article unscaled (see ``_fitting``; a layout in parts: one float per part, "part i of n" in its
+    caption, ``label`` on the first), each with ``footnote`` (a line explaining marks) below."""
+    bold = pd.DataFrame(False, index=text.index, columns=text.columns) if bold is None else bold
     # LaTeX numbers its floats itself: a title's own "Table 1: " would read "Table 1: Table 1: ".
     caption = re.sub(r"^Table \S+: ", "", caption)
-    latex = styler.to_latex(hrules=True, caption=_replace(caption, _CAPTION_ESCAPES),
-                            label=label, position="htbp", position_float="centering",
-                            column_format="l" + "r" * text.shape[1])
-    latex = latex.replace("\\begin{tabular}", _FIT_BEGIN + "\\begin{tabular}").replace(
-        "\\end{tabular}\n", "\\end{tabular}\n" + _FIT_END)
-    if footnote:
-        note = _replace(_replace(footnote, _CAPTION_ESCAPES), _LATEX_COLUMN_MARKS)
-        latex = latex.replace("\\end{table}", f"\\par\\smallskip{{\\footnotesize {note}\\par}}\n\\end{{table}}")
-    return latex
-
-
-def _replace(value: str, replacements: dict[str, str]) -> str:
-    for old, new in replacements.items():
-        value = value.replace(old, new)
-    return value
-
-
-def _latex_marks(value: str) -> str:
-    return _replace(value, _LATEX_MARKS)
+    parts = _fitting(text, bold, transposable)
+    note = f"\\par\\smallskip{{\\footnotesize {latex_text(footnote)}\\par}}\n" if footnote else ""
+    floats = []
+    for number, part in enumerate(parts, 1):
+        title, key = (caption, label) if len(parts) == 1 else (f"{caption} (part {number} of {len(parts)})",
+                                                                label if number == 1 else f"{label}-part{number}")
+        floats.append(f"\\begin{{table}}[htbp]\n\\centering\n\\caption{{{latex_text(title)}}}\n\\label{{{key}}}\n"
+                      f"\\small\n{part.latex()}\n{note}\\end{{table}}\n")
+    return "\n".join(floats)
 
 
 def to_markdown(text: pd.DataFrame, bold: pd.DataFrame | None) -> str:
@@ -209,19 +280,20 @@ def table_latex(result: TableResult, prov: Provenance) -> str:
     """The whole LaTeX file of one table: a comment block, then one float per metric."""
     spec = result.spec
     marks, footnote = commit_marks(result), commit_footnote(result)
-    parts = [f"% {spec.title}", "% Preamble: \\usepackage{booktabs,graphicx}",
-             *(f"% {line}" for line in table_provenance(prov, result)),
-             *(f"% missing: {line}" for line in result.missing), ""]
+    parts = [_comment(spec.title), f"% Preamble: \\usepackage{{booktabs}}. Laid out unscaled for a one-column "
+             f"10pt article ({TEXT_WIDTH:.0f} pt text block): methods as rows, or in parts, where wider.",
+             *map(_comment, table_provenance(prov, result)), *(_comment(f"missing: {line}") for line in result.missing), ""]
     for metric, table in result.metrics.items():
         # The paper's columns get a float of their own, so that ours stay legible on a page.
         ours = [c for c in table.text.columns if not c.startswith(PAPER_PREFIX)]
         paper = [c for c in table.text.columns if c.startswith(PAPER_PREFIX)]
         parts.append(to_latex(_marked(labelled(table.text[ours]), marks), _marked(labelled(table.bold[ours]), marks),
-                              f"{spec.title}: {METRIC_TITLES[metric]}", f"tab:{spec.name}-{metric}", footnote))
+                              f"{spec.title}: {METRIC_TITLES[metric]}", f"tab:{spec.name}-{metric}", footnote,
+                              transposable=True))
         if paper:
             reported = labelled(table.text[paper]).rename(columns=lambda c: c[len(PAPER_PREFIX):])
             parts.append(to_latex(reported, None, f"{spec.title}: {METRIC_TITLES[metric]} reported by the paper",
-                                  f"tab:{spec.name}-{metric}-paper"))
+                                  f"tab:{spec.name}-{metric}-paper", transposable=True))
     if not result.significance.empty:
         parts.append(to_latex(significance_text(result.significance), None,
                               f"{spec.title}: significance. {SIGNIFICANCE_NOTE}",

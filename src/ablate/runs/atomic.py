@@ -7,6 +7,7 @@ makes them 0600, which would hide shared results from colleagues.
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -19,6 +20,10 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+# The temporary file of an atomic write of NAME: .NAME.XXXXXXXX.tmp (mkstemp's 8 random letters).
+_TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")
 
 
 def atomic_write(path: Path, write: Callable[[BinaryIO], object]) -> None:
@@ -47,3 +52,12 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 
 def atomic_write_text(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
+
+
+def remove_leftovers(folder: Path) -> None:
+    """Delete the temporary files that atomic writes killed mid-way (SIGKILL, SIGTERM) left in
+    ``folder`` and below; only for a folder this process holds, where no other write is under way."""
+    for parent, _, names in os.walk(folder):  # os.walk does not follow links into other folders
+        for path in (Path(parent) / name for name in names if _TEMPORARY.fullmatch(name)):
+            if path.is_file() and not path.is_symlink():
+                path.unlink()

@@ -23,7 +23,7 @@ import filelock
 import numpy as np
 import pandas as pd
 
-from .atomic import atomic_write_bytes, atomic_write_text
+from .atomic import atomic_write_bytes, atomic_write_text, remove_leftovers
 from .provenance import now
 from .identity import flat_settings, identity_hash
 from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, load_summary, read_summary, write_summary
@@ -207,16 +207,22 @@ class RunFolder:
         self._lock = filelock.FileLock(self.path / LOCK, timeout=0)
 
     def __enter__(self) -> RunFolder:
-        self.path.mkdir(parents=True, exist_ok=True)
         if (self.path / LOCK).is_symlink():
             raise RunFolderError(f"{self.path / LOCK}: a symbolic link, not the folder's lock file; remove it and run again")
         try:
+            self.path.mkdir(parents=True, exist_ok=True)
             self._lock.acquire()
         except filelock.Timeout:
             owner = (self.path / OWNER).read_text().strip() if (self.path / OWNER).is_file() else "another process"
             raise RunFolderError(
                 f"{self.path} is in use by {owner}: wait for it to finish, or give this run another folder "
                 "(hydra.run.dir=...)"
+            ) from None
+        except OSError as err:  # (after Timeout, an OSError) a read-only folder: no lock can be made
+            raise RunFolderError(
+                f"{self.path}: cannot write in this run folder ({err.strerror}); run it where it can write "
+                "(hydra.run.dir=..., runs_dir= for ablate evaluate); its results read as they are "
+                "(ablate runs show, ablate report --runs, ablate predict run=)"
             ) from None
         atomic_write_text(self.path / OWNER, f"pid {os.getpid()} on {platform.node()} since {now()}\n")
         return self
@@ -256,6 +262,7 @@ class RunFolder:
                 "its run folder: remove the link, or pass force=true to run this config again from an empty folder")
         if is_complete(self.path, identity):
             return "complete"
+        remove_leftovers(self.path)  # a run killed inside a write: its temporary file
         return "resume" if summary is not None else "new"
 
     def clear(self) -> None:

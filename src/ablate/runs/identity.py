@@ -127,12 +127,14 @@ def identity_inputs(cfg: DictConfig) -> dict[str, Any]:
 
 
 def evaluation_inputs(source: dict[str, Any], data: dict[str, Any], eval_points: int | None,
-                      checkpoint_sha256: str | None) -> dict[str, Any]:
+                      checkpoint_sha256: str | None, precision: str = "32") -> dict[str, Any]:
     """The identity of a trained run (its identity inputs ``source``) evaluated on the benchmark
     ``data`` (:func:`data_inputs`) at ``eval_points``: the source's settings, so that a table on
-    that benchmark selects it like a run, with the checkpoint it evaluated."""
-    return {**source, "data": data, "datamodule": {**source["datamodule"], "eval_points": eval_points},
-            "evaluated_checkpoint": checkpoint_sha256 or None}
+    that benchmark selects it like a run, with the checkpoint it evaluated. ``precision``, that of
+    the networks (model/precision.py), came later: it enters only when not the float32 of before."""
+    inputs = {**source, "data": data, "datamodule": {**source["datamodule"], "eval_points": eval_points},
+              "evaluated_checkpoint": checkpoint_sha256 or None}
+    return inputs if precision == "32" else {**inputs, "evaluated_precision": precision}
 
 
 # What a table cannot know of another method's results: their bytes.

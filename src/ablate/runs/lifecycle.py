@@ -90,6 +90,7 @@ class RunLifecycle:
 
     def finish(self, per_shape: pd.DataFrame, predicted: Mapping[str, np.ndarray], datamodule) -> Summary:
         """Write the normals, ``metrics.csv`` and the complete summary (``summary.json`` last)."""
+        from ablate.console import finished
         from ablate.evaluation import summarize
 
         assert self.summary is not None, "start() the run first"
@@ -100,7 +101,7 @@ class RunLifecycle:
         self.summary.splits = {k: v for k, v in values.items() if k != "Average"}
         self.summary.average = values["Average"]
         self._folder.write_summary(self.summary)
-        log.info("Average RMSE %.2f deg -> %s", values["Average"]["rmse"], self.path)
+        log.info("%s", finished(self.summary, self.path, per_shape.groupby("split", sort=False).size().to_dict()))
         return self.summary
 
     def __exit__(self, kind, error, tb) -> None:

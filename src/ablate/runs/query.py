@@ -22,7 +22,7 @@ from ablate.runs.folder import RunState, read_state
 from ablate.runs.identity import benchmark_id, selected_choices
 from ablate.runs.schema import METRICS, SPLIT_LABELS, SPLITS, Summary, load_summary
 
-__all__ = ["FIXED_COLUMNS", "runs_frame", "select", "show", "diff", "text_table"]
+__all__ = ["FIXED_COLUMNS", "runs_frame", "select", "show", "diff", "metrics_table", "text_table"]
 
 FIXED_COLUMNS = ("run", "status", "experiment", "budget", "data", "seed", *METRICS,
                  "commit", "finished", "config_hash", "error")
@@ -192,13 +192,18 @@ def show(run_dir: Path) -> str:
     if state.metrics is None:
         lines.append(f"no metrics: the run is {state.status}")  # the error is above
         return "\n".join(lines)
-    shapes = state.metrics.groupby("split", sort=False).size()
+    lines.append(metrics_table(summary, state.metrics.groupby("split", sort=False).size().to_dict()))
+    return "\n".join(lines)
+
+
+def metrics_table(summary: Summary, shapes: dict[str, int]) -> str:
+    """RMSE / PGP5 / PGP10 of each split (readable names, the paper's order) and their Average, with
+    the test shapes scored in each (shapes: split -> count)."""
     splits = summary.splits or {}
     rows = [[SPLIT_LABELS.get(s, s), str(shapes.get(s, 0)), *(_number(splits[s].get(m), m) for m in METRICS)]
             for s in _split_order(summary)]
-    rows.append(["Average", str(len(state.metrics)), *(_number((summary.average or {}).get(m), m) for m in METRICS)])
-    lines.append(text_table(["split", "shapes", *(TITLES[m] for m in METRICS)], rows, right=(1, 2, 3, 4)))
-    return "\n".join(lines)
+    rows.append(["Average", str(sum(shapes.values())), *(_number((summary.average or {}).get(m), m) for m in METRICS)])
+    return text_table(["split", "shapes", *(TITLES[m] for m in METRICS)], rows, right=(1, 2, 3, 4))
 
 
 def _compared(summary: Summary) -> dict[str, Any]:

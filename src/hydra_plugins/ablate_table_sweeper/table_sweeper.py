@@ -50,6 +50,39 @@ def _run_folder(result: JobReturn) -> str:
     return str(folder or result.working_dir)
 
 
+def check_launcher(config: DictConfig) -> None:
+    """The settings of ablate's launchers (conf/hydra/launcher/) that their plugins would meet
+    with a traceback, or half ignore, refused in one line naming the key."""
+    import shutil
+
+    from ablate.config import ConfigError, integer, number
+
+    launcher = config.hydra.launcher
+    target = str(launcher.get("_target_", ""))
+    try:
+        if target.endswith(".JoblibLauncher"):
+            jobs = integer(config, "hydra.launcher.n_jobs", hint=" (runs at once: 1 to 1024, or -1: one per CPU)")
+            if jobs == 0 or abs(jobs) > 1024:
+                raise ConfigError(f"hydra.launcher.n_jobs={jobs}: expected 1 to 1024 runs at once (or -1: one per CPU)")
+        if target.endswith((".LocalLauncher", ".SlurmLauncher")):
+            for key in ("timeout_min", "nodes", "tasks_per_node"):
+                integer(config, f"hydra.launcher.{key}", 1)
+            for key, least in (("cpus_per_task", 1), ("gpus_per_node", 0)):
+                if launcher.get(key) is not None:
+                    integer(config, f"hydra.launcher.{key}", least, hint=" or null")
+            if launcher.get("mem_gb") is not None:
+                number(config, "hydra.launcher.mem_gb", 1e-3, hint=" or null")
+            tasks, devices = launcher.tasks_per_node, OmegaConf.select(config, "trainer.devices")
+            if tasks > 1 and devices != tasks:  # each task would be one more process of the same run
+                raise ConfigError(f"hydra.launcher.tasks_per_node={tasks}: that many processes of each run are only "
+                                  f"a multi-device run's (+trainer.strategy=ddp trainer.devices={tasks}); give 1")
+        if target.endswith(".SlurmLauncher") and shutil.which("sbatch") is None:
+            raise ConfigError("hydra/launcher=slurm: no SLURM on this machine (sbatch not found); run the sweep on the "
+                              "cluster, or here through the same code path with hydra/launcher=local")
+    except ConfigError as err:
+        raise ConfigCompositionException(str(err)) from None
+
+
 def expand(overrides: list[Override]) -> list[list[str]]:
     """The override lists of the cartesian product of the swept values (``a=1,2 b=x,y``: 4 lists),
     in the command line's order; a key given twice keeps its last value."""
@@ -82,6 +115,7 @@ class TableSweeper(Sweeper):
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
         self.config, self.hydra_context = config, hydra_context
+        check_launcher(config)
         self.launcher = Plugins.instance().instantiate_launcher(
             hydra_context=hydra_context, task_function=task_function, config=config)
 

@@ -1,0 +1,30 @@
+"""A Hydra callback (conf/config.yaml, hydra.callbacks): the folder a run or a sweep writes to is
+checked before Hydra creates it or opens its log there, so that a read-only one is one line."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+
+class WritableOutput(Callback):
+    def on_run_start(self, config: DictConfig, **kwargs) -> None:
+        refuse_unwritable(config.hydra.run.dir, "hydra.run.dir")
+
+    def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
+        refuse_unwritable(config.hydra.sweep.dir, "hydra.sweep.dir")
+
+
+def refuse_unwritable(folder: str, key: str) -> None:
+    """Exit 2 with one line unless ``folder``, or the folder it would be made in, can be written."""
+    path = Path(folder).absolute()
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):  # a read-only mount, a file, no permission
+        print(f"error: {key}={folder}: {existing} is not a folder ablate can write in; give {key} one that is "
+              "(a finished run there reads as it is: ablate runs show, ablate report --runs, ablate predict run=)",
+              file=sys.stderr)
+        sys.exit(2)
