@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from support import REPO, build_procedural, command, commands, run
 from test_faults import _env, driven
@@ -332,9 +333,17 @@ def test_a_benchmark_build_interrupted_or_terminated_resumes_to_a_clean_build(tm
 
 
 @pytest.mark.parametrize(("override", "message"), [
-    ("+trainer.precision=16-true", r"^trainer.precision='16-true': expected 32-true, bf16-mixed, 16-mixed"),
-    ("+trainer.precision=64", r"^trainer.precision=64: expected"),
-    ("+trainer.precision=abc", r"^trainer.precision='abc': expected"),
+    # A "true" half or double precision casts the networks, not the geometry: a dtype error deep in torch.
+    ("+trainer.precision=16-true", r"^trainer.precision='16-true': expected bf16-mixed or \(on a GPU\) 16-mixed"),
+    ("+trainer.precision=64", r"^trainer.precision=64: expected bf16-mixed"),
+    ("+trainer.precision=abc", r"^trainer.precision='abc': expected bf16-mixed"),
+    # One computation under two or four identities.
+    ("+trainer.precision=bf16", r"^trainer.precision='bf16': write bf16-mixed, Lightning's name for the same"),
+    ("+trainer.precision=16", r"^trainer.precision=16: write 16-mixed"),
+    ("+trainer.precision=32-true", r"^trainer.precision='32-true': float32 is the default; leave trainer.precision out"),
+    ("+trainer.precision=null", r"^trainer.precision=None: float32 is the default"),
+    pytest.param("+trainer.precision=16-mixed", r"^trainer.precision=16-mixed: float16 needs a GPU",
+                 marks=pytest.mark.skipif(torch.cuda.is_available(), reason="a GPU runs float16")),
     ("datamodule.device=meta", r"^datamodule.device=meta: patches are made on cpu or cuda"),
     ("datamodule.device=mps", r"^datamodule.device=mps: patches are made on cpu or cuda"),
     ("datamodule.device=''", r"^datamodule.device='': expected null, auto or a torch device"),

@@ -116,9 +116,29 @@ def check_jet_points(order: int, fitted: int, key: str) -> None:
                           f"fitted points; give {key} >= {least} or a lower jet_order")
 
 
-# Lightning's precisions that ablate trains in (and their aliases): the networks in 32-bit or under
-# autocast. A "true" half or double precision casts the networks but not the geometry's float32.
-TRAINING_PRECISIONS = ("32-true", "32", "bf16-mixed", "bf16", "16-mixed", "16")
+def _check_precision(cfg: DictConfig) -> None:
+    """``trainer.precision``: the networks under autocast, bf16-mixed or (on a GPU) 16-mixed. The
+    geometry keeps float32 (the jet solve float64), so a "true" half or double precision cannot
+    work; and since the value enters the identity, one computation has one name: float32 is the
+    default (no setting), Lightning's aliases (bf16, 16) and a CPU's 16-mixed (run as bf16) are refused."""
+    import torch
+
+    if "precision" not in cfg.trainer:
+        return
+    value = cfg.trainer.precision
+    name = {"bf16": "bf16-mixed", "16": "16-mixed"}.get(str(value))
+    if str(value) in ("None", "32", "32-true"):
+        raise ConfigError(f"trainer.precision={value!r}: float32 is the default; leave trainer.precision out "
+                          "(one computation, one run identity)")
+    if name is not None:
+        raise ConfigError(f"trainer.precision={value!r}: write {name}, Lightning's name for the same "
+                          "(one computation, one run identity)")
+    if value not in ("bf16-mixed", "16-mixed"):
+        raise ConfigError(f"trainer.precision={value!r}: expected bf16-mixed or (on a GPU) 16-mixed, the networks "
+                          "under autocast; the geometry keeps float32 (the jet solve float64)")
+    if value == "16-mixed" and (OmegaConf.select(cfg, "trainer.accelerator") == "cpu" or not torch.cuda.is_available()):
+        raise ConfigError("trainer.precision=16-mixed: float16 needs a GPU (a CPU runs it as bf16-mixed, under "
+                          "another identity); give bf16-mixed")
 
 
 def validate(cfg: DictConfig) -> None:
@@ -153,11 +173,7 @@ def validate(cfg: DictConfig) -> None:
         integer(cfg, "trainer.max_epochs", 1)
         integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
         integer(cfg, "datamodule.patches_per_shape", 1)
-        precision = OmegaConf.select(cfg, "trainer.precision")
-        if precision is not None and str(precision) not in TRAINING_PRECISIONS:
-            raise ConfigError(f"trainer.precision={precision!r}: expected {', '.join(TRAINING_PRECISIONS[::2])} (or "
-                              f"{', '.join(TRAINING_PRECISIONS[1::2])}): the geometry keeps float32 (the jet solve float64), so "
-                              "only the networks' precision can change, under autocast")
+        _check_precision(cfg)
         _check_components(cfg)
     eval_points = OmegaConf.select(cfg, "datamodule.eval_points")
     if eval_points is not None:
