@@ -22,7 +22,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from support import REPO, build_procedural, command, commands, run
-from test_faults import _env, driven
+from test_faults import _env, checkpoint_epoch, driven
 from test_hostile import _predict_cfg
 
 from ablate import runs
@@ -32,6 +32,7 @@ from ablate.evaluate import evaluate
 from ablate.predict import predict
 from ablate.report import build_report
 from ablate.resolvers import register_resolvers
+from ablate.runs.checkpoints import LAST
 
 SHIPPED = REPO / "src" / "ablate" / "shipped" / "full-cpu"
 
@@ -68,8 +69,8 @@ def test_predict_refuses_hostile_chunk_and_orient_values(tmp_path):
         with pytest.raises(ConfigError, match=r"^orient_neighbors="):
             predict(_predict_cfg(input=str(cloud), output=str(tmp_path / "n.npy"), orient=True, orient_neighbors=value))
     assert not (tmp_path / "n.npy").exists()
-    points, normals, _ = predict(_predict_cfg(input=str(cloud), output=str(tmp_path / "n.npy"), orient=True,
-                                              orient_neighbors=299))  # the most neighbours there are
+    _, normals, _ = predict(_predict_cfg(input=str(cloud), output=str(tmp_path / "n.npy"), orient=True,
+                                         orient_neighbors=299))  # the most neighbours there are
     assert normals.shape == (300, 3)
 
 
@@ -417,19 +418,41 @@ def test_a_sweep_stopped_by_sigterm_stops_and_says_so(tiny_data, tmp_path):
 
 
 @pytest.mark.slow
-def test_ddp_through_the_console_script_stops_on_ctrl_c_and_resumes(small_data, tmp_path):
-    """Lightning starts rank 1 by running sys.argv[0] again: through the `ablate` console script
-    that was the bare name "ablate", so rank 1 never started and rank 0 was killed (exit 137)."""
+def test_ddp_stopped_by_ctrl_c_or_a_dead_rank_resumes_through_the_console_script(small_data, tmp_path):
+    """Ctrl-C to rank 0: 130, rank 1 ended by Lightning. Rank 1 killed: rank 0 fails naming what
+    happened and the way on (it was gloo's "Connection closed by peer" alone). The `ablate` console
+    script then resumes it: Lightning starts rank 1 by running sys.argv[0] again, which was the
+    bare name "ablate", so rank 1 never started and rank 0 was killed (exit 137)."""
     script = shutil.which("ablate")
     if script is None:
         pytest.skip("the ablate console script is not installed")
     folder = tmp_path / "ddp"
-    args = ["budget=smoke", "trainer.max_epochs=3", "datamodule.patches_per_shape=16", "datamodule.eval_points=40",
+    args = ["budget=smoke", "trainer.max_epochs=4", "datamodule.patches_per_shape=16", "datamodule.eval_points=40",
             *small_data, "+trainer.strategy=ddp", "trainer.devices=2", "trainer.accelerator=cpu", f"hydra.run.dir={folder}"]
-    stopped = subprocess.run(driven("fsspec.implementations.local:LocalFileOpener.commit", 1, "after:SIGINT", "ablate",
-                                    *args), cwd=tmp_path, capture_output=True, text=True, timeout=600, env=_env())
+    stopped = signalled("fsspec.implementations.local:LocalFileOpener.commit", 1, "after:SIGINT", *args, cwd=tmp_path)
     assert stopped.returncode == 130, stopped.stderr[-3000:]
     assert runs.read_summary(folder).status == "interrupted"
+
+    # Resumed with slow steps (0.3 s each); once epoch 1 is saved, rank 1 is killed in epoch 2.
+    rank0 = subprocess.Popen(driven("ablate.lit:NormalEstimationModule.training_step", 0.3, "slow", "ablate", *args),
+                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
+    try:
+        deadline = time.monotonic() + 300
+        while (checkpoint_epoch(folder / LAST) or 0) < 1:
+            assert rank0.poll() is None and time.monotonic() < deadline, "the run ended before rank 1 was killed"
+            time.sleep(0.05)
+        (rank1,) = subprocess.run(["pgrep", "-P", str(rank0.pid)], capture_output=True, text=True).stdout.split()
+        os.kill(int(rank1), signal.SIGKILL)
+        stderr = rank0.communicate(timeout=300)[1]
+    finally:
+        rank0.kill() if rank0.poll() is None else None
+    assert rank0.returncode == 2, stderr[-3000:]
+    line = stderr.strip().splitlines()[-1]
+    assert line.startswith("error: another process of this 2-process run stopped (") and line.endswith(
+        f"its log is {folder}/train_ddp_process_N.log; the same command resumes from the last checkpoint")
+    assert runs.read_summary(folder).status == "failed"
+
     again = subprocess.run([script, *args], cwd=tmp_path, capture_output=True, text=True, timeout=600, env=_env())
     assert again.returncode == 0, again.stderr[-3000:]
+    assert (folder / "run.log").read_text().count("resuming") == 2  # after the Ctrl-C, after the dead rank
     assert runs.read_summary(folder).status == "complete" and (folder / "train_ddp_process_1.log").is_file()

@@ -223,7 +223,15 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
                  resume[1]["epoch"], resume[1]["step"])
     # With a progress bar on the console, log lines are written above it (tqdm.write), not into it.
     with logging_redirect_tqdm() if trainer.progress_bar_callback is not None else contextlib.nullcontext():
-        trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
+        try:
+            trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
+        except RuntimeError as err:
+            # gloo's words for a peer that died (killed, out of memory): say which run and how it goes on.
+            if world > 1 and "closed by peer" in str(err):
+                raise RuntimeError(f"another process of this {world}-process run stopped ({str(err).splitlines()[0]}); "
+                                   f"its log is {run_dir}/train_ddp_process_N.log; the same command resumes from "
+                                   "the last checkpoint") from err
+            raise
     if trainer.global_step == 0:
         raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
 
