@@ -408,7 +408,6 @@ def test_training_stopped_by_ctrl_c_or_sigterm_says_so_and_resumes(tiny_data, tm
     assert runs.read_summary(tmp_path / "SIGTERM").status == "complete"
 
 
-@pytest.mark.slow
 def test_a_sweep_stopped_by_sigterm_stops_and_says_so(tiny_data, tmp_path):
     sweep = tmp_path / "sweep"
     done = signalled("fsspec.implementations.local:LocalFileOpener.commit", 1, "after:SIGTERM", "-m", "seed=0,1",
