@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import shutil
 import subprocess
 import site
 import sys
@@ -16,8 +17,13 @@ from support import REPO
 
 @pytest.mark.skipif(importlib.util.find_spec("setuptools") is None, reason="building a wheel needs setuptools")
 def test_wheel_installed_elsewhere_runs_the_console_script(tiny_data, tmp_path):
+    # setuptools builds in the source's build/: a copy of the source, so the checkout stays clean.
+    source = tmp_path / "source"
+    left_out = {".git", "runs", "reports", "tests", "build"}
+    shutil.copytree(REPO, source, symlinks=True, ignore=lambda folder, names: [
+        n for n in names if (folder == str(REPO) and n in left_out) or n.endswith(".egg-info") or n == "__pycache__"])
     wheels = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(REPO),
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(source),
                     "-w", str(wheels)], check=True, capture_output=True, timeout=300)
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=False)
