@@ -17,8 +17,8 @@ defaults:
   - callbacks: default
   - _self_
   - budget: cpu       # after _self_: a budget changes the training values set below
+  - hparams_search: none   # the sweeper of -m: none (a table's jobs, +table=NAME, or the basic sweep), topk_optuna
   - override hydra/help: ablate
-  - override hydra/sweeper: table   # -m: a table's jobs (+table=NAME) or the basic sweep; exit 1 if a run failed
 
 name: baseline            # experiment name; set by each experiment file
 points_per_patch: 256     # r: neighbours per patch (the paper uses 256 and 512)

@@ -14,7 +14,6 @@ import sys
 import termios
 
 import pandas as pd
-import pytest
 
 from ablate import runs
 from ablate.console import duration, progress
@@ -58,7 +57,6 @@ def test_off_a_terminal_each_epoch_is_one_line_and_the_end_a_table(tmp_path):
     assert f"ablate runs show {tmp_path / 'run'}" in table and f"tensorboard --logdir {tmp_path / 'run'}" in table
 
 
-@pytest.mark.skip(reason="fails since the last changes of this stop: no Lightning bar on the pty (issue 23, open)")
 def test_on_a_terminal_the_bars_stay_and_the_lines_sit_above_them(tmp_path):
     main, child = pty.openpty()
     fcntl.ioctl(child, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 160, 0, 0))  # a width tqdm can draw in

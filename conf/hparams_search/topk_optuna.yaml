@@ -1,13 +1,12 @@
 # @package _global_
 # Optuna's search (pip install "ablate[optuna]") of the top-k experiment's learning rate and k for
-# the lowest Average RMSE a run returns (degrees, over the benchmark's test splits: the number its
-# tables report); each trial is an ordinary run folder:
-#   ablate -m hydra/sweeper=optuna +hparams_search=topk_optuna [hydra.sweeper.n_trials=N budget=...]
-# hydra/sweeper=optuna belongs on the command line: conf/config.yaml's choice of sweeper (table)
-# takes precedence over an option's. The best trial is printed and written to the sweep folder's
-# optimization_results.yaml (runs/).
+# the lowest validation RMSE a run returns (degrees, over the benchmark's validation shapes: the
+# test splits stay unseen); each trial is an ordinary run folder:
+#   ablate -m hparams_search=topk_optuna [hydra.sweeper.n_trials=N budget=...]
+# The best trial is printed and written to the sweep folder's optimization_results.yaml (runs/).
 defaults:
   - /experiment: topk
+  - override /hydra/sweeper: optuna
 
 hydra:
   hydra_logging:

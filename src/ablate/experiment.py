@@ -13,7 +13,7 @@ import hydra
 import lightning as L
 import numpy as np
 import torch
-from lightning.pytorch.callbacks import Callback, LearningRateMonitor
+from lightning.pytorch.callbacks import Callback, LearningRateMonitor, ProgressBar, TQDMProgressBar
 from lightning.pytorch.loggers import TensorBoardLogger
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
@@ -84,6 +84,7 @@ def _run(cfg: DictConfig, run_dir: Path, inputs: dict, choices: Mapping[str, str
         log_settings(trainer, summary)
         if module.trainable:
             train(trainer, module, datamodule, run_dir, resume)
+            summary.validation = last_validation(trainer, module, datamodule)
         predicted = gather_predictions(predict_all(trainer, module, datamodule), datamodule)
         _refuse_non_finite(predicted)
         truth = {name: datamodule.cloud(name).normals[datamodule.eval_indices(name)] for name in datamodule.test_names}
@@ -184,6 +185,11 @@ def _reason(err: Exception) -> str:
 
 
 def _trainer(cfg: DictConfig, run_dir: Path, identity: str, loggers: list, callbacks: list) -> L.Trainer:
+    bar = OmegaConf.select(cfg, "trainer.enable_progress_bar", default=sys.stderr.isatty())
+    if bar and not any(isinstance(callback, ProgressBar) for callback in callbacks):
+        # tqdm's bar, whatever is installed: Lightning would take rich's where rich is (W&B and
+        # MLflow bring it), and log lines are written above a tqdm bar (train()), not into it.
+        callbacks = [*callbacks, TQDMProgressBar()]
     return hydra.utils.instantiate(
         cfg.trainer,
         default_root_dir=str(run_dir),
@@ -191,7 +197,7 @@ def _trainer(cfg: DictConfig, run_dir: Path, identity: str, loggers: list, callb
         callbacks=[*checkpoint_callbacks(run_dir, identity, OmegaConf.select(cfg, "checkpoint.every_n_train_steps")),
                    *callbacks],
         enable_checkpointing=True,
-        enable_progress_bar=OmegaConf.select(cfg, "trainer.enable_progress_bar", default=sys.stderr.isatty()),
+        enable_progress_bar=bar,
         # Lightning's table of modules (with an empty FLOPs column): the progress callback's first
         # line gives the parameters instead.
         enable_model_summary=OmegaConf.select(cfg, "trainer.enable_model_summary", default=False),
@@ -234,6 +240,14 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
             raise
     if trainer.global_step == 0:
         raise RuntimeError("training took no optimizer step (see the trainer settings); the network is untrained")
+
+
+def last_validation(trainer: L.Trainer, module: NormalEstimationModule, datamodule) -> dict[str, float]:
+    """The trained network's {rmse (degrees), pgp10} on the validation shapes: what a search may
+    minimise without looking at the test splits. A run resumed after its last epoch validates again."""
+    if "val/rmse" not in trainer.callback_metrics:
+        trainer.validate(module, datamodule=datamodule, verbose=False)
+    return {name: float(trainer.callback_metrics[f"val/{name}"]) for name in ("rmse", "pgp10")}
 
 
 def _figure_shapes(cfg: DictConfig, datamodule) -> list[str]:

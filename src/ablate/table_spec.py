@@ -23,12 +23,18 @@ class Column:
 
     label: str
     overrides: tuple[str, ...]
-    baseline: str | None = None  # label of the column it is tested against
+    baseline: str | None = None  # label of the column it is tested against (and its "improv." cell)
     paper: tuple[float, ...] | None = None  # the paper's RMSE: the six splits, then the Average
     paper_improvement: float | None = None  # the paper's "improv." cell (%), if it prints one
     external: str | None = None  # another method's results (`ablate evaluate normals_dir=... label=NAME`)
     series: str | None = None  # the line of the gain figure the column belongs to (e.g. "256 +update")
     x: float | None = None  # its position on that figure's x axis (e.g. its train_scale); needs series, baseline
+    tested_against: tuple[str, ...] = ()  # further columns it is tested against (significance rows only)
+
+    @property
+    def compared_with(self) -> tuple[str, ...]:
+        """The labels of the columns it has a paired test against: its baseline first."""
+        return (*([self.baseline] if self.baseline else []), *self.tested_against)
 
 
 @dataclass(frozen=True)
@@ -90,10 +96,15 @@ def parse_table(name: str, raw: dict, where: str) -> TableSpec:
     if twice:
         raise ConfigError(f"{where}: column label(s) {twice} appear more than once; labels must be unique")
     for column in columns:
-        if column.baseline is not None and column.baseline not in {c.label for c in columns}:
-            raise ConfigError(f"{where}: column {column.label!r}: baseline {column.baseline!r} is not a column label")
-        if column.baseline == column.label:
-            raise ConfigError(f"{where}: column {column.label!r} is its own baseline; name another column")
+        for other in column.compared_with:
+            if other not in {c.label for c in columns}:
+                raise ConfigError(f"{where}: column {column.label!r}: {other!r} (its baseline or tested_against) "
+                                  "is not a column label")
+            if other == column.label:
+                raise ConfigError(f"{where}: column {column.label!r} is tested against itself; name another column")
+        if len(set(column.compared_with)) != len(column.compared_with):
+            raise ConfigError(f"{where}: column {column.label!r}: a column is named twice in its baseline and "
+                              "tested_against")
     if not columns:
         raise ConfigError(f"{where}: table.columns is empty")
     points = [(c.series, c.x) for c in columns if c.x is not None]
@@ -118,9 +129,9 @@ def override_key(override: str) -> str:
     return str(override).split("=", 1)[0].lstrip("+~")
 
 
-_COLUMN_KEYS = {"label", "overrides", "external", "baseline", "paper", "paper_improvement", "series", "x"}
+_COLUMN_KEYS = {"label", "overrides", "external", "baseline", "tested_against", "paper", "paper_improvement", "series", "x"}
 # What a reference column (the paper's numbers only, no runs) cannot have.
-_RUN_KEYS = {"overrides", "baseline", "paper_improvement", "series", "x"}
+_RUN_KEYS = {"overrides", "baseline", "tested_against", "paper_improvement", "series", "x"}
 
 
 def _column(raw, index: int, where: str, reference: bool = False) -> Column:
@@ -167,6 +178,9 @@ def _column(raw, index: int, where: str, reference: bool = False) -> Column:
         raise ConfigError(f"{where}: {at}: x needs a baseline (the figure plots the gain over it)")
     if series is not None and x is None:
         raise ConfigError(f"{where}: {at}: series needs an x (the column's place on the x axis)")
+    tested_against = raw.get("tested_against") or []
+    if not isinstance(tested_against, list) or not all(isinstance(t, str) and t for t in tested_against):
+        raise ConfigError(f"{where}: {at}.tested_against = {tested_against!r}: expected a list of column labels")
     return Column(label, tuple(overrides or ()), raw.get("baseline"), paper,
                   None if improvement is None else float(improvement), external,
-                  series, None if x is None else float(x))
+                  series, None if x is None else float(x), tuple(tested_against))

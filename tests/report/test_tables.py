@@ -79,6 +79,7 @@ def test_failed_and_incomplete_runs_listed(report):
     assert any(line.startswith("meshes/cpu/update/r256-s0: no summary") for line in report.failed)
     readme = (report.files[0].parent / "README.md").read_text()
     assert "CUDA out of memory" in readme
+    assert "notes.md" not in readme  # no hand-written notes in that folder, so no link to them
 
 
 def test_improvement_row(report):
@@ -110,6 +111,13 @@ def test_significance(report):
     assert both["gain_deg"] == pytest.approx(2.0)
     assert both["seed_std"] == pytest.approx(math.sqrt(2))
     assert sig.loc["256 +update", "significant"] == "n/a"
+    # A column with tested_against gets a row per column it is tested against, its baseline first.
+    table1 = _table(report, "table1").significance
+    lenssen = table1[table1["column"] == "Lenssen-style 256"]
+    assert list(lenssen["baseline"]) == ["DeepFit 256", "Ours 256"] and (lenssen["shapes"] == 0).all()
+    deepfit = table1.set_index("column").loc["DeepFit 256"]
+    assert deepfit["baseline"] == "Ours 256" and deepfit["shapes"] == 12
+    assert deepfit["gain_deg"] == pytest.approx(15.0 - 17.0) and deepfit["significant"] == "yes"
 
 
 def test_paired_test_too_few_shapes_and_noise():
@@ -124,10 +132,14 @@ def test_paired_test_too_few_shapes_and_noise():
 
 def test_from_csv_rebuilds_the_same_tables(report, tmp_path):
     out = report.files[0].parent
+    (tmp_path / "again").mkdir()
+    (tmp_path / "again" / "notes.md").write_text("# notes\n")  # hand-written: kept and linked
     again = build_report(tmp_path / "unused", tmp_path / "again", from_csv=out / "results.csv")
     for name in ("table1.csv", "table2.csv", "table3.csv", "table3_significance.csv"):
         assert (out / name).read_text() == (tmp_path / "again" / name).read_text()
     assert again.failed == []
+    assert (tmp_path / "again" / "notes.md").read_text() == "# notes\n"
+    assert "[notes.md](notes.md)" in (tmp_path / "again" / "README.md").read_text()
 
 
 def test_cli(runs, tmp_path, capsys):

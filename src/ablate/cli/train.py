@@ -28,7 +28,7 @@ def refuse_unsweepable(cfg: DictConfig, hydra_cfg) -> None:
         # Without -m, or under another sweeper given on the command line, +table=NAME would
         # quietly run the default experiment once (or sweep without the table's columns).
         print(f"error: +table={table} is a sweep of the table's columns: run it with -m and ablate's sweeper "
-              "(hydra/sweeper=table, the default)", file=sys.stderr)
+              "(hparams_search=none, the default)", file=sys.stderr)
         sys.exit(2)
     devices = OmegaConf.select(cfg, "trainer.devices")
     strategy = str(OmegaConf.select(cfg, "trainer.strategy", default="auto"))
@@ -82,7 +82,12 @@ def task(cfg: DictConfig) -> float:
     if rank_zero_only.rank != 0:
         return float("nan")  # another process of a multi-device run: rank 0 reports its result
     summary = summary or read_summary(run_dir)  # None: it was complete already
-    return float(summary.average["rmse"])
+    # What a sweeper minimises: a learned run's validation RMSE, so that a search never sees the
+    # test splits; a classic run (no training, no validation) returns its test Average.
+    if summary.validation is None and summary.identity.get("learned"):
+        log.warning("%s was recorded without its validation RMSE (before ablate kept it): a sweeper gets its "
+                    "test Average; force=true retrains it", run_dir)
+    return float((summary.validation or summary.average)["rmse"])
 
 
 def main(argv: list[str]) -> int:

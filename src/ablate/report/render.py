@@ -327,9 +327,15 @@ def failed_lines(status: pd.DataFrame) -> list[str]:
             for row in bad.itertuples()]
 
 
+NOTES = "notes.md"
+
+
 def write_readme(results: list[TableResult], prov: Provenance, out: Path) -> Path:
     """reports/README.md: provenance, the tables, what is missing, which runs failed, all runs."""
-    parts = ["# ablate report", "", *(f"- {line}" for line in prov.lines), "", "## Tables", ""]
+    parts = ["# ablate report", "", *(f"- {line}" for line in prov.lines), ""]
+    if (out / NOTES).exists():  # hand-written beside the generated files (reports/notes.md)
+        parts += [f"What the results say, and how each was made: [{NOTES}]({NOTES}) (hand-written).", ""]
+    parts += ["## Tables", ""]
     for result in results:
         filled, total = result.cells()
         parts.append(f"- [{result.spec.title}]({result.spec.name}.md): {filled}/{total} "

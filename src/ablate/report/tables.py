@@ -246,7 +246,8 @@ def paired_test(base: pd.Series, other: pd.Series) -> tuple[int, float]:
 
 
 def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Each column with a baseline against it: RMSE gain, seed spread and Wilcoxon p.
+    """Each column against its baseline and its ``tested_against`` columns, a row each: RMSE gain,
+    seed spread and Wilcoxon p.
 
     The test pairs test shapes (split, shape) on their RMSE averaged over seeds; the seed
     std of both Averages sits beside it so a reader can see whether a gain exceeds seed noise.
@@ -256,11 +257,11 @@ def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame]) -> pd.Da
     average = {label: aggregate(per_seed(rows, "rmse", spec.rows)).loc[AVERAGE]
                for label, rows in column_rows.items()}
     records = []
-    for column in (c for c in spec.columns if c.baseline):
-        n_pairs, p = paired_test(shape_rmse[column.baseline], shape_rmse[column.label])
-        base, ours = average[column.baseline], average[column.label]
+    for column, other in ((c, other) for c in spec.columns for other in c.compared_with):
+        n_pairs, p = paired_test(shape_rmse[other], shape_rmse[column.label])
+        base, ours = average[other], average[column.label]
         records.append({
-            "column": column.label, "baseline": column.baseline, "shapes": n_pairs,
+            "column": column.label, "baseline": other, "shapes": n_pairs,
             "gain_deg": base["mean"] - ours["mean"], "seed_std": ours["std"],
             "baseline_seed_std": base["std"], "seeds": int(ours["n_seeds"]),
             "baseline_seeds": int(base["n_seeds"]), "p_value": p,

@@ -151,7 +151,7 @@ def external_inputs(label: str, normals_sha256: str, data: dict[str, Any], eval_
 # Groups a report does not select by: it fixes the benchmark and the budget itself, an
 # experiment or table name is a label (two experiments may state the same run), and loggers
 # and callbacks only watch a run.
-UNSELECTED_GROUPS = ("data", "budget", "experiment", "table", "logger", "callbacks")
+UNSELECTED_GROUPS = ("data", "budget", "experiment", "table", "logger", "callbacks", "hparams_search")
 
 
 def selected_choices(choices: dict[str, str | None]) -> dict[str, str | None]:

@@ -59,6 +59,7 @@ class Summary:
     metrics: dict | None = None  # metrics.csv's SHA-256, rows and points (ablate.runs.folder)
     splits: dict | None = None  # split -> {rmse, pgp5, pgp10}
     average: dict | None = None  # {rmse, pgp5, pgp10}
+    validation: dict | None = None  # a learned run's last-epoch {rmse, pgp10} on the validation shapes
     schema: int = SCHEMA_VERSION
 
     @classmethod

@@ -93,7 +93,7 @@ def expand(overrides: list[Override]) -> list[list[str]]:
             if not override.is_discrete_sweep():
                 raise ConfigCompositionException(
                     f"{key}: ablate's sweeper sweeps lists and ranges (key=a,b or key=range(1,4)), not intervals; "
-                    "a search over an interval needs a search sweeper (hydra/sweeper=optuna)")
+                    "a search over an interval needs a search sweeper (an hparams_search option, e.g. hparams_search=topk_optuna)")
             values[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
         else:
             values[key] = [f"{key}={override.get_value_element_as_str()}"]
