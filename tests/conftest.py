@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 import pytest
@@ -52,6 +53,10 @@ def _tree_state(root: Path) -> set[str] | None:
 
 
 def pytest_sessionstart(session) -> None:
+    # The Ctrl-C tests send SIGINT as a terminal does. A suite started in the background by a
+    # non-interactive shell (nohup, `&` in a script) inherits SIGINT ignored, and so would every
+    # command the tests start: give this process, and through it theirs, the default handler.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     if not hasattr(session.config, "workerinput"):
         session.config._tree_before = _tree_state(session.config.rootpath)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import errno
 import os
+import pickle
 import shutil
 from pathlib import Path
 
@@ -74,6 +75,26 @@ def test_a_pickle_payload_in_a_checkpoint_never_runs(learned, tmp_path):
     assert not marker.exists()
     # The real checkpoint loads: weights and plain values only.
     assert load_run(run_dir).module is not None
+
+
+def test_lightning_loads_the_resumed_checkpoint_weights_only_even_when_the_environment_says_otherwise(
+        learned, tmp_path, monkeypatch):
+    """The second load, Lightning's own in trainer.fit(ckpt_path=), of a checkpoint replaced after
+    the resume check accepted it: with TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD=1, a load that does not
+    pass weights_only unpickles in full (torch's rule), and the payload ran."""
+    from ablate import experiment
+
+    run_dir, config = learned
+    marker = tmp_path / "payload-ran"
+    resumable = _copy(run_dir, tmp_path, status="running")
+    checked = experiment.resume_point(resumable, runs.read_summary(resumable).config_hash)
+    _plant_payload(resumable, marker)  # replaced after the check
+    monkeypatch.setattr(experiment, "resume_point", lambda folder, identity: checked)
+    monkeypatch.setenv("TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD", "1")
+    with pytest.raises(pickle.UnpicklingError, match="Weights only load failed"):
+        run(config, resumable)
+    assert not marker.exists()
+    assert runs.read_summary(resumable).status == "failed"
 
 
 def test_a_symlink_planted_in_a_killed_run_is_never_written_through(learned, tmp_path):

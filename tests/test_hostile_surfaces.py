@@ -21,13 +21,17 @@ import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 from support import REPO, build_procedural, command, commands, run
 from test_faults import _env, checkpoint_epoch, driven
 from test_hostile import _predict_cfg
 
 from ablate import runs
 from ablate.config import ConfigError
+from ablate.cli.report import main as report_main
 from ablate.data.benchmark import MARKER
+from ablate.data.clouds import CloudFormatError, write_normals
+from ablate.data.protected import protected_folder
 from ablate.evaluate import evaluate
 from ablate.predict import predict
 from ablate.report import build_report
@@ -81,7 +85,8 @@ def test_predict_stopped_mid_chunks_keeps_the_old_output(tmp_path, sent):
     cloud, output = tmp_path / "cloud.npy", tmp_path / "out" / "normals.npy"
     np.save(cloud, np.random.default_rng(0).normal(size=(700, 3)))
     output.parent.mkdir()
-    output.write_bytes(b"an earlier result")
+    np.save(output, np.ones((700, 3), dtype=np.float32))  # an earlier result
+    earlier = output.read_bytes()
     # The second result the parent takes from its pool of (two) chunk workers: chunks are in flight.
     done = signalled("multiprocessing.pool:IMapIterator.__next__", 2, f"before:{sent}", "predict", f"run={SHIPPED}",
                      f"input={cloud}", f"output={output}", "chunk=16", env={"OMP_NUM_THREADS": "2"})
@@ -92,7 +97,7 @@ def test_predict_stopped_mid_chunks_keeps_the_old_output(tmp_path, sent):
         assert done.returncode == -signal.SIGTERM, done.stderr[-2000:]
     time.sleep(0.5)  # workers of a killed parent end at once (PR_SET_PDEATHSIG), silently
     assert "Traceback" not in done.stderr
-    assert output.read_bytes() == b"an earlier result"
+    assert output.read_bytes() == earlier
     assert sorted(p.name for p in output.parent.iterdir()) == ["normals.npy"]
 
 
@@ -108,6 +113,82 @@ def test_two_predicts_on_one_output_leave_one_whole_result(tmp_path):
     assert all(d.returncode == 0 for d in alone)
     assert shared.read_bytes() in [(tmp_path / f"{i}.normals").read_bytes() for i in range(2)]
     assert leftovers(tmp_path) == []
+
+
+# A tetrahedron: a mesh in the two formats (a .ply with faces, an .off).
+TET_PLY = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+           "element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n"
+           "3 0 1 2\n3 0 1 3\n3 0 2 3\n3 1 2 3\n")
+TET_OFF = "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n3 0 2 3\n3 1 2 3\n"
+
+
+def test_predict_never_replaces_a_mesh_a_cloud_or_a_run_result(tiny_data, tmp_path):
+    """A .ply mesh, a file in a mesh folder, another cloud, a complete run's result file were
+    replaced by normals, silently; a file predict wrote itself is replaced as before."""
+    cloud = tmp_path / "c.npy"
+    np.save(cloud, np.random.default_rng(0).normal(size=(300, 3)))
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "tet.ply").write_text(TET_PLY)
+    (tmp_path / "offs").mkdir()
+    (tmp_path / "offs" / "tet.off").write_text(TET_OFF)
+    np.save(tmp_path / "other.npy", np.zeros((5, 3)))  # a cloud (float64), not ablate's normals
+    run_dir = tmp_path / "run"
+    run(["+experiment=pca", "budget=smoke", *tiny_data], run_dir)
+    result = next((run_dir / runs.NORMALS_DIR).glob("*.normals"))
+    refused = {
+        tmp_path / "meshes" / "tet.ply": r"exists and holds the PLY elements vertex, face \(a mesh\), not normals as "
+                                         r"ablate writes them; .*: delete it or give output= another file$",
+        tmp_path / "offs" / "new.npy": rf"inside the mesh folder {tmp_path / 'offs'}, whose meshes \(such as tet.off\) "
+                                       r"benchmarks are built from; write the normals elsewhere$",
+        tmp_path / "other.npy": r"exists and holds an array of shape \(5, 3\) float64, not normals",
+        result: rf"inside the run folder {run_dir}, whose files are that run's record and results; write the normals",
+    }
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    for output, message in refused.items():
+        with pytest.raises(CloudFormatError, match=rf"^{re.escape(str(output))}: {message}"):
+            predict(_predict_cfg(input=str(cloud), output=str(output)))
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+    # The mesh folder of conf/data/meshes.yaml holds .off meshes: refused whether or not it is here.
+    meshes = REPO / OmegaConf.load(REPO / "conf" / "data" / "meshes.yaml").mesh_dir
+    if any(meshes.glob("*.off")):
+        assert protected_folder(meshes / "normals.ply").startswith(f"inside the mesh folder {meshes}")
+    for suffix in (".ply", ".npy", ".normals"):  # predict's own results: replaced by the next predict
+        output = tmp_path / f"normals{suffix}"
+        for method in ("pca", "jet"):
+            points, normals, _ = predict(_predict_cfg(input=str(cloud), output=str(output), method=method))
+            write_normals(output, points, normals)
+        assert np.allclose(read_normals(output), normals, atol=1e-6)
+
+
+def read_normals(path: Path) -> np.ndarray:
+    """The normals (N, 3) of a file predict wrote."""
+    if path.suffix == ".npy":
+        return np.load(path)
+    if path.suffix == ".normals":
+        return np.loadtxt(path)
+    from plyfile import PlyData
+
+    vertex = PlyData.read(str(path))["vertex"]
+    return np.stack([vertex[n] for n in ("nx", "ny", "nz")], axis=1)
+
+
+def test_predict_from_a_run_whose_config_names_a_refused_target_is_one_line(tmp_path):
+    """``run=`` builds the folder's components from its resolved_config.yaml: Hydra's refusal of
+    ``os.system`` was six lines naming neither the folder nor the file, exit 1."""
+    forged = tmp_path / "forged"
+    shutil.copytree(SHIPPED, forged, ignore=shutil.ignore_patterns("*.ckpt"))
+    config, marker = forged / runs.RESOLVED_CONFIG, tmp_path / "ran"
+    cfg = OmegaConf.load(config)
+    cfg.loss = {"_target_": "os.system", "_args_": [f"touch {marker}"]}
+    OmegaConf.save(cfg, config)
+    cloud = tmp_path / "c.npy"
+    np.save(cloud, np.random.default_rng(0).normal(size=(300, 3)))
+    done = command("ablate predict", f"run={forged}", f"input={cloud}", f"output={tmp_path / 'n.npy'}")
+    assert done.returncode == 2, done.stderr[-2000:]
+    (line,) = done.stderr.strip().splitlines()
+    assert line.startswith(f"error: {config}: loss._target_: ") and line.endswith(
+        "that run folder's config does not build (was it edited?): use a run folder as its run wrote it")
+    assert not marker.exists() and not (tmp_path / "n.npy").exists()
 
 
 # ----------------------------------------------------------------------------- evaluate
@@ -264,6 +345,39 @@ def test_a_read_only_run_folder_is_refused_in_one_line_and_still_read(tiny_data,
     assert sorted(p.name for p in archive.iterdir()) == ["run"]
 
 
+def test_runs_evaluations_and_reports_stay_out_of_benchmark_and_mesh_folders(tiny_data, exact_results, tmp_path, capsys):
+    """A run (hydra.run.dir, a sweep's hydra.sweep.dir), an evaluation (runs_dir) and a report
+    (--out) were written among a benchmark's files; --out an existing file was "[Errno 17] File exists"."""
+    root = root_of(tiny_data)
+    before = sorted(p.name for p in root.iterdir())
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    (meshes / "tet.off").write_text(TET_OFF)
+    config = ["+experiment=pca", "budget=smoke", *tiny_data]
+    tries = [([*config, f"hydra.run.dir={root}"], f"hydra.run.dir={root}: the benchmark folder {root} itself, whose "
+              "files are inputs and ground truth; give hydra.run.dir a folder outside it"),
+             (["-m", *config, f"hydra.sweep.dir={root / 'sweep'}"],
+              f"hydra.sweep.dir={root / 'sweep'}: inside the benchmark folder {root}, whose files are inputs"),
+             ([*config, f"hydra.run.dir={meshes / 'run'}"], f"hydra.run.dir={meshes / 'run'}: inside the mesh folder {meshes}")]
+    for (_, line), done in zip(tries, commands("ablate", [args for args, _ in tries])):
+        assert done.returncode == 2 and last_line(done).startswith(f"error: {line}"), done.stderr[-2000:]
+    with pytest.raises(ConfigError, match=rf"^runs_dir={root}: the evaluation's folder {root}/procedural/smoke/external/"
+                                          rf"exact-\w+ would be inside the benchmark folder {root}, .*give runs_dir a folder outside it$"):
+        evaluate(external(tiny_data, exact_results, root))
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    report = ["--runs", str(tmp_path), "--data", "procedural", "--budget", "smoke", "--table", "table1", "--out"]
+    for out, line in ((root, f"--out {root}: the benchmark folder {root} itself, whose files are inputs and ground truth; "
+                             "give --out a folder outside it"),
+                      (afile, f"--out {afile}: {afile} is not a folder ablate can write in; give --out a folder for the "
+                              "report's files (made if missing)"),
+                      (meshes / "report", f"--out {meshes / 'report'}: inside the mesh folder {meshes}")):
+        assert report_main([*report, str(out)]) == 2
+        assert capsys.readouterr().err.strip().splitlines()[-1].startswith(f"error: {line}")
+    assert sorted(p.name for p in root.iterdir()) == before
+    assert sorted(p.name for p in meshes.iterdir()) == ["tet.off"] and afile.read_text() == ""
+
+
 @pytest.mark.slow
 def test_a_report_while_a_sweep_writes_uses_finished_runs_only(tiny_data, tmp_path):
     sweep = tmp_path / "sweep"
@@ -350,12 +464,24 @@ def test_a_benchmark_build_interrupted_or_terminated_resumes_to_a_clean_build(tm
     ("datamodule.device=''", r"^datamodule.device='': expected null, auto or a torch device"),
     ("trainer.devices=0", r"^trainer settings \(.*trainer.devices=0;.*\): `Trainer\(devices=0\)` value is not a valid"),
     ("trainer.accelerator=abc", r"^trainer settings \(.*trainer.accelerator='abc'.*invalid accelerator name"),
-    ("+trainer.strategy=nonsense", r"^trainer settings \(.*trainer.strategy='nonsense'\): You selected an invalid strategy"),
+    ("+trainer.strategy=nonsense", r"^trainer.strategy='nonsense': expected ddp \(one process per device"),
+    # Trained in spawned processes, then "training took no optimizer step" (false) in the one that writes the folder.
+    ("+trainer.strategy=ddp_spawn trainer.devices=2 trainer.accelerator=cpu",
+     r"^trainer.strategy='ddp_spawn': expected ddp \(one process per device, each started by running this command "
+     r"again\) or auto \(the default\); give \+trainer.strategy=ddp or leave it out$"),
+    # Waited without a word for a second node that nothing would start.
+    ("+trainer.strategy=ddp +trainer.num_nodes=2 trainer.accelerator=cpu",
+     r"^trainer.num_nodes=2: no other node can join this one \(MASTER_PORT is not set, and no SLURM or torchrun job "
+     r"starts them\); set MASTER_ADDR .* on one machine leave trainer.num_nodes out$"),
     ("trainer.devices=1000", r"^trainer.devices=1000: the 4 training batches per epoch do not give each of 1000"),
 ])
-def test_training_settings_that_cannot_work_are_one_line_naming_the_key(tiny_data, tmp_path, override, message):
+def test_training_settings_that_cannot_work_are_one_line_naming_the_key(tiny_data, tmp_path, monkeypatch, override, message):
+    for name in ("MASTER_PORT", "SLURM_NTASKS", "LOCAL_WORLD_SIZE"):  # no launcher of other nodes (Lightning's detection)
+        monkeypatch.delenv(name, raising=False)
     with pytest.raises(ConfigError, match=message):
-        run(["budget=smoke", *tiny_data, override], tmp_path)
+        run(["budget=smoke", *tiny_data, *override.split()], tmp_path)
+    if "strategy" in override:  # refused once the run began: recorded, one line
+        assert runs.read_summary(tmp_path).status == "failed"
 
 
 def test_compile_accepts_only_true_or_false_on_a_classic_run_too(tiny_data, tmp_path):
@@ -406,6 +532,21 @@ def test_training_stopped_by_ctrl_c_or_sigterm_says_so_and_resumes(tiny_data, tm
     assert again.returncode == 0, again.stderr[-2000:]
     assert "resuming" in (tmp_path / "SIGTERM" / "run.log").read_text()
     assert runs.read_summary(tmp_path / "SIGTERM").status == "complete"
+
+
+def test_training_hung_up_is_recorded_interrupted_and_resumes(tiny_data, tmp_path):
+    """SIGHUP (a closed terminal) ended a training silently with its summary left `running`: it is
+    taken as SIGTERM, and exits 129. The resume loads the checkpoint weights only (trainer.fit)."""
+    config = ["budget=smoke", "trainer.max_epochs=2", *tiny_data]
+    folder = tmp_path / "hup"
+    done = signalled("fsspec.implementations.local:LocalFileOpener.commit", 1, "after:SIGHUP", *config,
+                     f"hydra.run.dir={folder}")
+    assert done.returncode == 129, done.stderr[-2000:]
+    assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
+    assert runs.read_summary(folder).status == "interrupted"
+    again = command("ablate", *config, f"hydra.run.dir={folder}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "resuming" in (folder / "run.log").read_text() and runs.read_summary(folder).status == "complete"
 
 
 def test_a_sweep_stopped_by_sigterm_stops_and_says_so(tiny_data, tmp_path):

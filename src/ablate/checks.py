@@ -141,6 +141,20 @@ def _check_precision(cfg: DictConfig) -> None:
                           "another identity); give bf16-mixed")
 
 
+# Lightning's strategies that ablate runs: one device, or one process per device started by
+# running the command again (ddp). ddp_spawn and ddp_fork train in child processes whose
+# trainer state never returns to the process that writes the run folder.
+STRATEGIES = ("auto", "ddp")
+
+
+def _check_strategy(cfg: DictConfig) -> None:
+    value = OmegaConf.select(cfg, "trainer.strategy", default="auto")
+    if value not in STRATEGIES:
+        raise ConfigError(f"trainer.strategy={value!r}: expected ddp (one process per device, each started by "
+                          "running this command again) or auto (the default); give +trainer.strategy=ddp or "
+                          "leave it out")
+
+
 def validate(cfg: DictConfig) -> None:
     """Checks that need no data; data-dependent checks happen where the data is read.
 
@@ -160,6 +174,7 @@ def validate(cfg: DictConfig) -> None:
     _check_update_neighbors(cfg, r)
     _check_jet_points(cfg, fitted, fitted_key)
     boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)")
+    _check_strategy(cfg)
     every = OmegaConf.select(cfg, "checkpoint.every_n_train_steps")
     if every is not None:
         integer(cfg, "checkpoint.every_n_train_steps", 1, hint=" or null (checkpoints at epoch ends only)")

@@ -134,6 +134,7 @@ def evaluate(cfg: DictConfig) -> Summary | None:
     """Evaluate the source into its folder; its summary, or None if it was complete."""
     from ablate.data.benchmark import benchmark_record, ensure_benchmark
     from ablate.data.datamodule import PatchDataModule
+    from ablate.data.protected import protected_folder
     from ablate.evaluation import evaluate_shapes
     from ablate.runs.lifecycle import RunLifecycle
 
@@ -141,6 +142,10 @@ def evaluate(cfg: DictConfig) -> Summary | None:
         raise ConfigError("give run=RUN_DIR (a trained run) or normals_dir=DIR label=NAME budget_name=NAME (another method's results)")
     source = trained_source(cfg) if cfg.run is not None else external_source(cfg)
     run_dir = Path(cfg.runs_dir) / cfg.data.name / f"{source.folder}-{identity_hash(source.identity)}"
+    protected = protected_folder(run_dir)
+    if protected is not None:  # before the folder is claimed: nothing is written there
+        raise ConfigError(f"runs_dir={cfg.runs_dir}: the evaluation's folder {run_dir} would be {protected}; "
+                          "give runs_dir a folder outside it")
     with RunLifecycle(run_dir, source.identity, force=boolean(cfg, "force", default=False)) as run:
         if run.skipped:
             return None

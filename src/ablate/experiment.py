@@ -161,7 +161,30 @@ def _build(cfg: DictConfig, run_dir: Path, identity: str):
         trainer = _trainer(cfg, run_dir, identity, loggers, callbacks)
     except Exception as err:  # noqa: BLE001 - Lightning raises many kinds for bad trainer settings
         raise ConfigError(f"trainer settings ({_given(cfg, 'trainer')}): {_reason(err)}") from None
+    _check_nodes(trainer)
     return module, datamodule, trainer, root
+
+
+def _check_nodes(trainer: L.Trainer) -> None:
+    """A run on several nodes waits, silently and without end, until every node has joined: one
+    that cannot be joined is refused, and the wait is announced."""
+    from lightning.fabric.plugins.environments import LightningEnvironment
+
+    nodes = trainer.num_nodes
+    environment = getattr(trainer.strategy, "cluster_environment", None)
+    if nodes <= 1 or environment is None:
+        return
+    # Lightning's own environment (no SLURM, torchrun, LSF, MPI or Kubeflow job): without
+    # MASTER_PORT each node picks a free port of its own, so no other node can ever join.
+    if isinstance(environment, LightningEnvironment) and "MASTER_PORT" not in os.environ:
+        raise ConfigError(f"trainer.num_nodes={nodes}: no other node can join this one (MASTER_PORT is not set, and "
+                          "no SLURM or torchrun job starts them); set MASTER_ADDR (node 0's address), MASTER_PORT and "
+                          "NODE_RANK on every node, or run under SLURM or torchrun; on one machine leave "
+                          "trainer.num_nodes out")
+    if trainer.local_rank == 0:
+        log.info("trainer.num_nodes=%d: waiting until every node (%d process(es) each) has joined at %s:%d "
+                 "(MASTER_ADDR:MASTER_PORT; this node: NODE_RANK=%d)", nodes, trainer.num_devices,
+                 environment.main_address, environment.main_port, environment.node_rank())
 
 
 def _given(cfg: DictConfig, *groups: str) -> str:
@@ -230,7 +253,9 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
     # With a progress bar on the console, log lines are written above it (tqdm.write), not into it.
     with logging_redirect_tqdm() if trainer.progress_bar_callback is not None else contextlib.nullcontext():
         try:
-            trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None)
+            # Lightning loads the checkpoint again: weights only there too, even under
+            # TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD=1 or if the file was replaced since resume_point checked it.
+            trainer.fit(module, datamodule=datamodule, ckpt_path=str(resume[0]) if resume else None, weights_only=True)
         except RuntimeError as err:
             # gloo's words for a peer that died (killed, out of memory): say which run and how it goes on.
             if world > 1 and "closed by peer" in str(err):

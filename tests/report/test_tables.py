@@ -9,15 +9,18 @@ import pandas as pd
 import pytest
 
 from ablate.report import build_report
+from runfolders import write_runs_tree
 from ablate.cli.report import main
 from ablate.report.spec import TableConfig
 from ablate.report.tables import (AVERAGE, IMPROVEMENT, MISSING, PAPER_PREFIX, format_cell,
                                   improvement, paired_test)
 
 
-@pytest.fixture
-def report(runs, tmp_path):
-    return build_report(runs, tmp_path / "reports")
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """One report of the runs tree for the tests that only read it (a report takes seconds)."""
+    root = tmp_path_factory.mktemp("report")
+    return build_report(write_runs_tree(root), root / "reports")
 
 
 def _table(report, name):
@@ -145,16 +148,17 @@ def test_from_csv_rebuilds_the_same_tables(report, tmp_path):
 def test_cli(runs, tmp_path, capsys):
     # The tree holds a run whose summary.json is unreadable: the tables are written, and the
     # exit status says that a run was left out.
-    assert main(["--runs", str(runs), "--out", str(tmp_path / "cli")]) == 1
+    two = ["--table", "table1", "--table", "table3"]  # every table is the module fixture's report
+    assert main(["--runs", str(runs), "--out", str(tmp_path / "cli"), *two]) == 1
     printed = capsys.readouterr()
     assert "table3: 21/56 RMSE cells filled" in printed.out
     assert "1 run(s) left out" in printed.err
-    assert main(["--from-csv", str(tmp_path / "cli" / "results.csv"), "--out", str(tmp_path / "again")]) == 0
+    assert main(["--from-csv", str(tmp_path / "cli" / "results.csv"), "--out", str(tmp_path / "again"), *two]) == 0
     assert {p.name for p in (tmp_path / "cli").iterdir()} >= {
         "table1.tex", "table1.md", "table1.csv", "table3.tex", "results.csv", "README.md"}
     capsys.readouterr()
     (tmp_path / "empty").mkdir()
-    assert main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "empty_out")]) == 0
+    assert main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "empty_out"), *two]) == 0
     assert "no run folders or results found in" in capsys.readouterr().err
     assert main(["--runs", str(tmp_path / "nope")]) == 2
     assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'nope'} does not exist"

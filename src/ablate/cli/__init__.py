@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
 from collections.abc import Callable
 
@@ -31,9 +32,28 @@ def prepare_process() -> None:
     # measured on 2 cores, a smoke run took 68 s instead of 8.5 s. Must be set before torch loads
     # OpenMP; an explicit setting by the user wins.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    if hasattr(signal, "SIGHUP"):
+        signal.signal(signal.SIGHUP, _hang_up)
     from ablate.resolvers import register_resolvers
 
     register_resolvers()
+
+
+_hung_up = False  # once SIGHUP came: the SIGTERM it became exits 129, not 143
+
+
+def _hang_up(signum, frame) -> None:
+    """SIGHUP (the terminal closed) is taken as SIGTERM: in a fit or a prediction Lightning's
+    handler stops it, the run is recorded interrupted and the command exits 129; elsewhere the
+    process ends as SIGHUP (and SIGTERM) end it."""
+    global _hung_up
+    _hung_up = True
+    handler = signal.getsignal(signal.SIGTERM)
+    if callable(handler):
+        handler(signal.SIGTERM, frame)
+    else:
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGHUP)
 
 
 def guarded(body: Callable[[], int | None], interrupted: str = "interrupted", every_error: bool = False) -> int:
@@ -43,7 +63,7 @@ def guarded(body: Callable[[], int | None], interrupted: str = "interrupted", ev
     the format errors, RunFolderError, OSError) print ``error: MESSAGE`` and give 2; with
     ``every_error`` any other Exception too (a run, whose folder keeps the traceback). Ctrl-C
     prints ``interrupted`` (or what the command says it left) and gives 130; a SIGTERM that
-    Lightning caught, likewise 143.
+    Lightning caught, likewise 143 (129 for a SIGHUP, which it catches as a SIGTERM).
     """
     try:
         return body() or 0
@@ -65,7 +85,7 @@ def guarded(body: Callable[[], int | None], interrupted: str = "interrupted", ev
 
 
 def signal_status(stop: SystemExit) -> int | None:
-    """130 (Ctrl-C) or 143 (SIGTERM) if Lightning turned that signal into ``stop``, else None.
+    """130 (Ctrl-C), 143 (SIGTERM) or 129 (SIGHUP) if Lightning turned that signal into ``stop``, else None.
 
     Lightning ends a fit or predict on Ctrl-C with SystemExit(1), raised while it handles the
     KeyboardInterrupt, and on SIGTERM with its SIGTERMException, a SystemExit that exits 0.
@@ -73,7 +93,9 @@ def signal_status(stop: SystemExit) -> int | None:
     if isinstance(stop.__context__, KeyboardInterrupt):
         return 130
     exceptions = sys.modules.get("lightning.pytorch.utilities.exceptions")  # only Lightning raises it
-    return 143 if exceptions is not None and isinstance(stop, exceptions.SIGTERMException) else None
+    if exceptions is None or not isinstance(stop, exceptions.SIGTERMException):
+        return None
+    return 129 if _hung_up else 143
 
 
 def _expected(err: Exception) -> bool:

@@ -52,9 +52,19 @@ def main(argv: list[str] | None = None) -> int:
     runs = args.runs if args.runs is not None or args.from_csv is not None else Path("runs")
 
     def body() -> int:
+        from ablate.cli.writable import unwritable
+        from ablate.data.protected import protected_folder
+
         for source in (runs, args.from_csv):
             if source is not None and not source.exists():
                 raise FileNotFoundError(f"{source} does not exist")
+        blocked = unwritable(args.out)
+        if blocked is not None:  # a file (was "[Errno 17] File exists"), a read-only folder
+            raise ValueError(f"--out {args.out}: {blocked} is not a folder ablate can write in; give --out a folder "
+                             "for the report's files (made if missing)")
+        protected = protected_folder(args.out)
+        if protected is not None:
+            raise ValueError(f"--out {args.out}: {protected}; give --out a folder outside it")
         try:
             report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
                                   args.config_dir, args.override, args.note)

@@ -1,5 +1,6 @@
 """A Hydra callback (conf/config.yaml, hydra.callbacks): the folder a run or a sweep writes to is
-checked before Hydra creates it or opens its log there, so that a read-only one is one line."""
+checked before Hydra creates it or opens its log there, so that a read-only one, or one inside a
+benchmark or mesh folder (data/protected.py), is one line."""
 
 from __future__ import annotations
 
@@ -19,12 +20,28 @@ class WritableOutput(Callback):
         refuse_unwritable(config.hydra.sweep.dir, "hydra.sweep.dir")
 
 
-def refuse_unwritable(folder: str, key: str) -> None:
-    """Exit 2 with one line unless ``folder``, or the folder it would be made in, can be written."""
+def unwritable(folder: str | Path) -> Path | None:
+    """The folder that keeps ablate from writing in ``folder`` (``folder`` itself, or the existing
+    folder it would be made in, when that is a file or not writable); None if nothing does."""
     path = Path(folder).absolute()
     existing = next(p for p in (path, *path.parents) if p.exists())
     if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):  # a read-only mount, a file, no permission
-        print(f"error: {key}={folder}: {existing} is not a folder ablate can write in; give {key} one that is "
+        return existing
+    return None
+
+
+def refuse_unwritable(folder: str, key: str) -> None:
+    """Exit 2 with one line unless ``folder``, or the folder it would be made in, can be written
+    and lies outside every benchmark and mesh folder."""
+    from ablate.data.protected import protected_folder
+
+    blocked = unwritable(folder)
+    if blocked is not None:
+        print(f"error: {key}={folder}: {blocked} is not a folder ablate can write in; give {key} one that is "
               "(a finished run there reads as it is: ablate runs show, ablate report --runs, ablate predict run=)",
               file=sys.stderr)
+        sys.exit(2)
+    protected = protected_folder(folder)
+    if protected is not None:
+        print(f"error: {key}={folder}: {protected}; give {key} a folder outside it", file=sys.stderr)
         sys.exit(2)

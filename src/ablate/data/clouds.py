@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ablate.data.benchmark import MARKER
-from ablate.data.pcpnet import TRAIN_LIST, PCPNetFormatError, parse_table, write_table
+from ablate.data.pcpnet import PCPNetFormatError, parse_table, write_table
+from ablate.data.protected import protected_folder
 from ablate.runs.atomic import atomic_write
 
 READ_SUFFIXES = (".xyz", ".pts", ".ply", ".npy", ".npz", ".las", ".laz")
@@ -28,8 +28,8 @@ class CloudFormatError(ValueError):
 
 # Coordinates whose squares (distances) stay far inside float64: |x| above this overflows.
 MAX_COORDINATE = 1e150
-# Files that make a folder a benchmark's: ablate's build marker, the PCPNet training list.
-BENCHMARK_MARKERS = (MARKER, TRAIN_LIST)
+# What write_normals writes in a .ply: one element of these vertex properties.
+PLY_PROPERTIES = ("x", "y", "z", "nx", "ny", "nz")
 
 
 def read_cloud(path: str | Path) -> np.ndarray:
@@ -142,30 +142,66 @@ def check_output(path: str | Path, inputs: tuple[Path, ...] = ()) -> Path:
     """``path`` if normals can be written there (a known extension, not a folder, its parent a
     folder or creatable), else CloudFormatError: checked before the normals are computed.
 
-    Never one of ``inputs`` (the cloud being read), nor a file inside a benchmark folder (one
-    holding a PCPNet training list or ablate's benchmark marker): outputs never replace what
-    they were computed from, or a benchmark's ground truth."""
+    Never one of ``inputs`` (the cloud being read), nor a file inside a benchmark, mesh or run
+    folder (data/protected.py), nor an existing file that holds anything but normals as this
+    function's writer writes them (a mesh, a cloud, another array): outputs never replace what
+    they were computed from, a benchmark's ground truth, a run's results or a file of the user's."""
     path = Path(path)
     for source in inputs:
         if path.absolute() == Path(source).absolute() or (path.exists() and Path(source).exists() and path.samefile(source)):
             raise CloudFormatError(f"{path}: is the input cloud; give output= another file")
-    benchmark = next((folder for folder in path.absolute().parents
-                      if any((folder / marker).is_file() for marker in BENCHMARK_MARKERS)), None)
-    if benchmark is not None:
-        raise CloudFormatError(f"{path}: inside the benchmark folder {benchmark}, whose files are inputs and ground "
-                               "truth; write the normals elsewhere")
+    protected = protected_folder(path, runs=True)
+    if protected is not None:
+        raise CloudFormatError(f"{path}: {protected}; write the normals elsewhere")
     suffix = path.suffix.lower()
     if suffix not in WRITE_SUFFIXES:
         raise CloudFormatError(f"{path}: cannot write {suffix or '(no extension)'}; expected one of "
                                f"{', '.join(WRITE_SUFFIXES)}")
     if path.is_dir():
         raise CloudFormatError(f"{path}: is a folder; give output= a file name")
+    held = _not_normals(path) if path.is_file() else None
+    if held is not None:
+        raise CloudFormatError(f"{path}: exists and holds {held}, not normals as ablate writes them; predict replaces "
+                               "only such a file: delete it or give output= another file")
     parent = next((p for p in path.absolute().parents if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise CloudFormatError(f"{path}: {parent} is a file, not a folder")
     if parent is not None and not os.access(parent, os.W_OK):
         raise CloudFormatError(f"{path}: {parent} is not writable")
     return path
+
+
+def _not_normals(path: Path) -> str | None:
+    """What the existing file ``path`` holds if that is not what write_normals writes there (an
+    empty file holds nothing to lose); None if it is."""
+    if path.stat().st_size == 0:
+        return None
+    suffix = path.suffix.lower()
+    if suffix == ".npy":
+        try:
+            array = np.load(path, mmap_mode="r", allow_pickle=False)
+        except (ValueError, OSError, EOFError):
+            return "no readable array"
+        ours = array.ndim == 2 and array.shape[1] == 3 and array.dtype == np.float32
+        return None if ours else f"an array of shape {array.shape} {array.dtype}"
+    if suffix == ".normals":
+        with open(path, "rb") as f:
+            first = f.readline().split()
+        try:
+            return None if len(first) == 3 and all(np.isfinite([float(v) for v in first])) else "other lines"
+        except ValueError:
+            return "other lines"
+    from plyfile import PlyData, PlyHeaderParseError, PlyElementParseError
+
+    try:
+        ply = PlyData.read(str(path))
+    except (PlyHeaderParseError, PlyElementParseError, ValueError, EOFError, UnicodeDecodeError):
+        return "no readable PLY"
+    elements = [element.name for element in ply.elements]
+    if elements != ["vertex"]:
+        return f"the PLY elements {', '.join(elements)}" + (" (a mesh)" if "face" in elements else "")
+    properties = tuple(ply["vertex"].data.dtype.names)
+    return None if properties == PLY_PROPERTIES else f"vertices with the properties {', '.join(properties)}"
 
 
 def write_normals(path: str | Path, points: np.ndarray, normals: np.ndarray) -> None:
@@ -180,7 +216,7 @@ def write_normals(path: str | Path, points: np.ndarray, normals: np.ndarray) -> 
     else:
         from plyfile import PlyData, PlyElement
 
-        vertex = np.empty(len(points), dtype=[(n, "f4") for n in ("x", "y", "z", "nx", "ny", "nz")])
+        vertex = np.empty(len(points), dtype=[(n, "f4") for n in PLY_PROPERTIES])
         for i, name in enumerate("xyz"):
             vertex[name] = points[:, i]
             vertex["n" + name] = normals[:, i]

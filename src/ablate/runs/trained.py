@@ -10,6 +10,7 @@ import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from hydra.errors import InstantiationException
 from omegaconf import DictConfig, OmegaConf
 
 from ablate.lit import NormalEstimationModule
@@ -49,7 +50,11 @@ def load_run(run_dir: str | Path) -> TrainedRun:
         raise RunFolderError(f"{run_dir}: {RESOLVED_CONFIG} is missing; the run folder is incomplete")
     cfg = OmegaConf.load(config)
     identity = summary.config_hash
-    module = NormalEstimationModule.from_config(cfg)
+    try:
+        module = NormalEstimationModule.from_config(cfg)
+    except InstantiationException as err:  # a target Hydra refuses (os.system), cannot find or cannot call
+        raise RunFolderError(f"{config}: {_built_key(err)}: {_reason(err)}; that run folder's config does not build "
+                             "(was it edited?): use a run folder as its run wrote it") from None
     digest = ""
     if module.trainable:
         found = read_checkpoint(run_dir, identity)  # weights only; CRC and identity stamp checked
@@ -64,3 +69,15 @@ def load_run(run_dir: str | Path) -> TrainedRun:
             raise RunFolderError(f"{path}: not this run's weights ({reason}); the run folder is damaged") from None
     module.eval()
     return TrainedRun(run_dir, cfg, summary, module, identity, digest)
+
+
+def _built_key(err: InstantiationException) -> str:
+    """The config key Hydra names as ``full_key:`` in ``err`` (the one it could not build)."""
+    key = next((line.split(":", 1)[1].strip() for line in str(err).splitlines() if line.startswith("full_key:")), "")
+    return f"{key}._target_" if key else "a _target_"
+
+
+def _reason(err: InstantiationException) -> str:
+    """Hydra's words without its ``full_key`` line, on one line, to the end of the first sentence."""
+    text = " ".join(line.strip() for line in str(err).splitlines() if line.strip() and not line.startswith("full_key:"))
+    return text.split(". ")[0].split(", set env var HYDRA_FULL_ERROR")[0].rstrip(".")
