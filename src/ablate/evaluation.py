@@ -4,9 +4,12 @@ per-split means and the Average row (PCPNet's evaluate.py; the paper's Sec. V-A)
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 PGP_THRESHOLDS = (5.0, 10.0)
 METRICS = ("rmse", "pgp5", "pgp10")
@@ -50,6 +53,10 @@ def evaluate_shapes(
 
     predicted, truth: shape name -> (M, 3) normals at that shape's evaluation points.
     """
+    # Imported here: what reads this module's names alone (ablate.runs.schema, and through it a
+    # classic predict's output check) loads no pandas.
+    import pandas as pd
+
     rows = []
     for split, names in splits.items():
         for name in names:

@@ -94,6 +94,8 @@ def test_parts_split_the_columns_in_near_equal_groups_each_with_every_method_cap
     floats = _floats(to_latex(*_wide(methods), "Table 6: t", "tab:t6-rmse", "† a note", transposable=True))
     assert [_columns(f) for f in floats] == [3, 2, 2]
     assert [re.search(r"\\caption\{(.*)\}", f)[1] for f in floats] == [f"t (part {i} of 3)" for i in (1, 2, 3)]
+    # One table in three floats: LaTeX gives the later parts the first part's number.
+    assert ["\\addtocounter{table}{-1}" in f for f in floats] == [False, True, True]
     assert [re.search(r"\\label\{(.*)\}", f)[1] for f in floats] == ["tab:t6-rmse", "tab:t6-rmse-part2",
                                                                      "tab:t6-rmse-part3"]
     assert all(f.count("\nmethod number ") == 13 and "{\\footnotesize $^\\dagger$ a note\\par}" in f for f in floats)

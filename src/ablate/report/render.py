@@ -228,7 +228,9 @@ def to_latex(text: pd.DataFrame, bold: pd.DataFrame | None, caption: str, label:
     for number, part in enumerate(parts, 1):
         title, key = (caption, label) if len(parts) == 1 else (f"{caption} (part {number} of {len(parts)})",
                                                                 label if number == 1 else f"{label}-part{number}")
-        floats.append(f"\\begin{{table}}[htbp]\n\\centering\n\\caption{{{latex_text(title)}}}\n\\label{{{key}}}\n"
+        # A later part continues its table: it keeps the first part's number.
+        same_number = "\\addtocounter{table}{-1}\n" if number > 1 else ""
+        floats.append(f"\\begin{{table}}[htbp]\n\\centering\n{same_number}\\caption{{{latex_text(title)}}}\n\\label{{{key}}}\n"
                       f"\\small\n{part.latex()}\n{note}\\end{{table}}\n")
     return "\n".join(floats)
 
