@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+from pathlib import Path
 
 from ablate.cli import prepare_process
 
@@ -144,14 +145,26 @@ MATMUL_SIZE = 2048
 
 
 def matmul_rate(dtype: torch.dtype, steps: int) -> float:
-    """FLOP/s of the fastest of ``steps`` (n x n) @ (n x n) products in ``dtype`` (2 n^3 FLOPs each)."""
+    """FLOP/s of the fastest of ``steps`` (n x n) products x Wᵀ in ``dtype`` (2 n^3 FLOPs each), in
+    the form the network's layers take (``linear``: torch 2.13's CPU ``a @ b`` in bfloat16 takes a
+    path 40x slower than ``linear``'s, which would understate the limit)."""
     a, b = (torch.randn(MATMUL_SIZE, MATMUL_SIZE).to(dtype) for _ in range(2))
-    return 2 * MATMUL_SIZE**3 / timed(lambda: a @ b, steps, 1)
+    return 2 * MATMUL_SIZE**3 / timed(lambda: torch.nn.functional.linear(a, b), steps, 1)
+
+
+def bf16_in_hardware() -> bool:
+    """Whether this CPU multiplies bfloat16 itself (AVX512-BF16 or AMX; Linux's flags). Elsewhere
+    torch emulates it, many times slower than float32: the bf16 rows would measure the emulation."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return True  # not Linux: measure and let the figures say
+    return any(flag in flags.split() for flag in ("avx512_bf16", "amx_bf16"))
 
 
 def peak_rates(args, best: dict[torch.dtype, float]) -> None:
-    """Raise ``best`` (dtype -> FLOP/s) to this round's float32 and bfloat16 product rates."""
-    for dtype in (torch.float32, torch.bfloat16):
+    """Raise ``best`` (dtype -> FLOP/s) to this round's float32 (and bfloat16) product rates."""
+    for dtype in (torch.float32, torch.bfloat16) if bf16_in_hardware() else (torch.float32,):
         best[dtype] = max(best.get(dtype, 0.0), matmul_rate(dtype, args.steps))
 
 
@@ -215,8 +228,8 @@ def table(title: str, models: dict, counted: dict[str, tuple[float, float]], arg
     (training, inference) FLOPs) and the share of the product rate of their precision; the best
     patches/s by name."""
     best, peak = measure(models, args)
-    print(f"\n{title}; 2048 x 2048 product: float32 {peak[torch.float32] / 1e9:.3g} GFLOP/s, "
-          f"bfloat16 {peak[torch.bfloat16] / 1e9:.3g} GFLOP/s")
+    bf16_rate = f"{peak[torch.bfloat16] / 1e9:.3g} GFLOP/s" if torch.bfloat16 in peak else "not measured"
+    print(f"\n{title}; 2048 x 2048 product: float32 {peak[torch.float32] / 1e9:.3g} GFLOP/s, bfloat16 {bf16_rate}")
     print(f"{'':<30}{'train':>9}{'GFLOP':>7}{'peak':>6}{'infer':>9}{'GFLOP':>7}{'peak':>6}")
     for name, (_, bf16) in models.items():
         rate = peak[torch.bfloat16 if bf16 else torch.float32]
@@ -265,6 +278,10 @@ def variants(args) -> None:
     compiled.backbone.compile()
     models = {"float32": (plain, False), "bf16-mixed": (plain, True),
               "compile": (compiled, False), "compile + bf16-mixed": (compiled, True)}
+    if not bf16_in_hardware():
+        print("\nbf16-mixed rows skipped: this CPU has no bfloat16 hardware (AVX512-BF16, AMX), so torch "
+              "emulates it, many times slower than float32")
+        models = {name: model for name, model in models.items() if not model[1]}
     count = flops(plain, args)
     table(f"DeepFit, width {args.variants_width:g}", models, dict.fromkeys(models, count), args)
 
