@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pandas as pd
+import pytest
 import torch
 
 from ablate import runs
@@ -124,6 +125,7 @@ def test_data_folder_without_split_lists(tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_path):
     sweep = tmp_path / "runs"
     result = ablate("-m", "+experiment=jet", "jet_order=2,7", "neighbors=18", "budget=smoke", *small_data,
@@ -143,6 +145,7 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
     assert "n18-o7" in readme and "jet order must be 1, 2, 3 or 4" in readme
 
 
+@pytest.mark.slow
 def test_smoke_table_sweep_fills_every_cell_of_its_report(small_data, tmp_path):
     sweep = tmp_path / "runs"
     result = ablate("-m", "+table=table3", "table.seeds=[0]", "budget=smoke", *small_data, f"hydra.sweep.dir={sweep}")

@@ -21,6 +21,7 @@ def source(tiny_data, tmp_path_factory):
     return run_dir, root
 
 
+@pytest.mark.slow
 def test_a_run_evaluated_on_a_folder_without_training_list(source, tmp_path):
     run_dir, root = source
     other = tmp_path / "other"
@@ -77,6 +78,7 @@ def test_another_methods_results_become_a_column(source, tmp_path):
     assert none["mean"].iloc[0] == pytest.approx(ours.loc[ours["split"] == "None", "rmse"].mean(), abs=1e-3)
 
 
+@pytest.mark.slow
 def test_refusals_are_one_line(source, tmp_path):
     run_dir, root = source
     cases = [

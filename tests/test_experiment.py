@@ -19,6 +19,7 @@ from ablate.runs import RunFolderError
 from support import run
 
 
+@pytest.mark.slow
 def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path):
     summary = run(["+experiment=jet", "neighbors=18", f"data.root={procedural_root}", "datamodule.eval_points=null"], tmp_path)
     assert summary.status == "complete" and summary.choices["fit"] == "jet"
@@ -41,6 +42,7 @@ def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path)
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("experiment", ["baseline", "update", "topk", "full", "deepfit_release"])
 def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
     summary = run([f"+experiment={experiment}", "budget=smoke", *small_data], tmp_path)
@@ -57,6 +59,7 @@ def test_smoke_training_of_each_experiment(experiment, small_data, tmp_path):
     assert json.loads((tmp_path / runs.SUMMARY).read_text())["config_hash"] == summary.config_hash
 
 
+@pytest.mark.slow
 def test_bf16_mixed_precision_trains_and_predicts(small_data, tmp_path):
     """+trainer.precision=bf16-mixed on the CPU: the fused BatchNorm + max-pool keeps its running
     statistics in float32, and the normals written are unit float32 vectors."""
@@ -67,6 +70,7 @@ def test_bf16_mixed_precision_trains_and_predicts(small_data, tmp_path):
     np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_path, monkeypatch):
     overrides = ["budget=smoke", *small_data]
     first = run(overrides, tmp_path)
@@ -89,6 +93,7 @@ def test_complete_run_is_skipped_and_force_trains_from_scratch(small_data, tmp_p
     assert logs and not logs & first_logs  # the old logs went with it
 
 
+@pytest.mark.slow
 def test_a_forced_rerun_leaves_nothing_of_the_first(tiny_data, tmp_path):
     """Whatever the first run wrote (figures, the CSV logger's folder, a file of a logger ablate does
     not know), a forced rerun starts from an empty folder: only what the second run writes is there."""
@@ -171,6 +176,7 @@ def test_neighbourhood_larger_than_the_cloud_is_refused(small_data, tmp_path):
         run(["+experiment=pca", "datamodule.eval_points=500", *small_data], tmp_path / "b")
 
 
+@pytest.mark.slow
 def test_same_seed_gives_the_same_run_within_one_process(small_data, tmp_path):
     # A multirun runs its jobs in one process: a run must not depend on what ran before it.
     cfg = ["+experiment=full", "budget=smoke", *small_data]
@@ -205,6 +211,7 @@ def test_a_hostile_shape_list_is_refused_and_nothing_is_written_outside(small_da
     assert [p for p in sorted(tmp_path.rglob("*")) if not p.is_relative_to(tmp_path / "run")] == before
 
 
+@pytest.mark.slow
 def test_checkpoints_inside_long_epochs_when_asked(small_data, tmp_path, monkeypatch):
     saved = []
     original = L.Trainer.save_checkpoint

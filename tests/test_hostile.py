@@ -97,6 +97,7 @@ def test_lightning_loads_the_resumed_checkpoint_weights_only_even_when_the_envir
     assert runs.read_summary(resumable).status == "failed"
 
 
+@pytest.mark.slow
 def test_a_symlink_planted_in_a_killed_run_is_never_written_through(learned, tmp_path):
     run_dir, config = learned
     for name in ("checkpoints", runs.NORMALS_DIR):

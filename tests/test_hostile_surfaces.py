@@ -314,6 +314,7 @@ def read_only(folder: Path, *args: str) -> list[str]:
     return ["unshare", "-m", "sh", "-c", mount, str(folder), *ablate]
 
 
+@pytest.mark.slow
 def test_a_read_only_run_folder_is_refused_in_one_line_and_still_read(tiny_data, exact_results, tmp_path):
     """Was Hydra's traceback ("Unable to configure handler 'file'", or its mkdir's) before anything of ablate ran."""
     archive = tmp_path / "archive"
@@ -534,6 +535,7 @@ def test_training_stopped_by_ctrl_c_or_sigterm_says_so_and_resumes(tiny_data, tm
     assert runs.read_summary(tmp_path / "SIGTERM").status == "complete"
 
 
+@pytest.mark.slow
 def test_training_hung_up_is_recorded_interrupted_and_resumes(tiny_data, tmp_path):
     """SIGHUP (a closed terminal) ended a training silently with its summary left `running`: it is
     taken as SIGTERM, and exits 129. The resume loads the checkpoint weights only (trainer.fit)."""

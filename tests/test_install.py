@@ -14,6 +14,8 @@ import pytest
 
 from support import REPO
 
+pytestmark = pytest.mark.slow  # end-to-end: each test starts several processes
+
 
 @pytest.mark.skipif(importlib.util.find_spec("setuptools") is None, reason="building a wheel needs setuptools")
 def test_wheel_installed_elsewhere_runs_the_console_script(tiny_data, tmp_path):

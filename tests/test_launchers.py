@@ -9,6 +9,8 @@ import pytest
 from ablate import runs
 from support import command
 
+pytestmark = pytest.mark.slow  # end-to-end: each test starts several processes
+
 TABLE = '''# @package _global_
 table:
   title: two

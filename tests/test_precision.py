@@ -28,6 +28,7 @@ def trained(tiny_data, tmp_path_factory):
     return run_dir, next(o.split("=", 1)[1] for o in tiny_data if o.startswith("data.root="))
 
 
+@pytest.mark.slow
 def test_bf16_predict_differs_from_float32_by_rounding_only(trained):
     run_dir, root = trained
     points = np.loadtxt(f"{root}/sphere_analytic.xyz", dtype=np.float32)  # smooth: no normal is near a tie

@@ -99,6 +99,7 @@ def test_the_shipped_model_predicts_the_shipped_cloud(tmp_path):
     assert len(points) == 10_000 and np.isfinite(normals).all() and "bc6ac376fd" in source
 
 
+@pytest.mark.slow
 def test_cli_writes_the_output_and_refuses_bad_input_in_one_line(trained, tmp_path):
     run_dir, root = trained
     out = tmp_path / "o.ply"

@@ -34,6 +34,7 @@ def table3_cell(out, row="Average", metric="rmse"):
     lambda m: m.write_text(m.read_text().replace("10.9", "abc", 1)),  # a non-number
     lambda m: m.write_text("".join(line for line in m.read_text().splitlines(True) if not line.startswith("Stripes,"))),
 ])
+@pytest.mark.slow
 def test_a_corrupted_metrics_file_is_flagged_and_not_averaged(tmp_path, capsys, corrupt):
     bad = two_seeds(tmp_path)
     corrupt(bad / "metrics.csv")
@@ -60,6 +61,7 @@ def test_a_run_without_a_split_is_listed(tmp_path):
     assert run.exists()
 
 
+@pytest.mark.slow
 def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path, capsys):
     two_seeds(tmp_path / "runs")
     build_report(tmp_path / "runs", tmp_path / "out")
