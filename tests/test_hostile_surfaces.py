@@ -383,8 +383,9 @@ def test_runs_evaluations_and_reports_stay_out_of_benchmark_and_mesh_folders(tin
 def test_a_report_while_a_sweep_writes_uses_finished_runs_only(tiny_data, tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "+experiment=jet", "neighbors=12,14", "budget=smoke", *tiny_data, f"hydra.sweep.dir={sweep}"]
-    # Each normals file written takes 0.1 s longer: a run spends seconds between claim and complete.
-    writer = subprocess.Popen(driven("ablate.data.pcpnet:write_table", 0.1, "slow", "ablate", *args), cwd=REPO,
+    # Each result file written takes 1 s longer: a run spends seconds between claim and complete, longer
+    # than a report takes on a loaded machine (at 0.1 s a loaded CI run never met a run being written).
+    writer = subprocess.Popen(driven("ablate.data.pcpnet:write_table", 1.0, "slow", "ablate", *args), cwd=REPO,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env())
     seen = set()
     try:
