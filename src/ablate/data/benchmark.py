@@ -34,6 +34,7 @@ from ablate.runs.atomic import atomic_write_text, remove_leftovers
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
+    MARKER,
     SPLITS,
     TRAIN_LIST,
     VALIDATION_LIST,
@@ -47,7 +48,6 @@ from ablate.data.recipe import RoundedBox
 from ablate.data.shapes import ANALYTIC, PROCEDURAL
 
 BUILDER_VERSION = 1
-MARKER = "ablate_benchmark.json"
 PARTIAL = "ablate_benchmark.partial.json"  # parameters of a build in progress
 BUILD_LOCK = "ablate_benchmark.lock"  # held while a process builds or checks the folder
 log = logging.getLogger(__name__)

@@ -40,6 +40,7 @@ SPLIT_LABELS: dict[str, str] = {
     "0.012": "High noise (σ=0.012)", "Gradient": "Gradient", "Stripes": "Stripes",
 }
 TRAIN_LIST = "trainingset_whitenoise.txt"
+MARKER = "ablate_benchmark.json"  # written last by ablate's build (data/benchmark.py): a built benchmark
 VALIDATION_LIST = "validationset_whitenoise.txt"  # optional in a benchmark folder
 
 _CACHE_VERSION = "2"

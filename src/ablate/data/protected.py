@@ -11,9 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ablate.data.benchmark import MARKER
 from ablate.data.meshes import MESH_SUFFIXES
-from ablate.data.pcpnet import TRAIN_LIST
+from ablate.data.pcpnet import MARKER, TRAIN_LIST
 from ablate.runs.schema import SUMMARY
 
 # Files that make a folder a benchmark's: ablate's build marker, the PCPNet training list.
