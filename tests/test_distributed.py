@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -98,3 +99,30 @@ def test_a_multi_device_run_in_a_local_sweep_is_refused(tmp_path):
             " in a sweep (-m): run a multi-device run on its own (without -m), or sweep through the SLURM launcher "
             "(hydra/launcher=slurm), where SLURM starts one task per device")
     assert not list(tmp_path.rglob("summary.json"))
+
+
+WATCHED = """
+import contextlib, logging, subprocess, sys, time
+from lightning.pytorch.strategies.launchers import subprocess_script
+from ablate.distributed import patient_rank_observer
+logging.basicConfig(level=logging.INFO, format="%(message)s")
+grace, busy, patient = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "patient"
+rank1 = subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])  # a process of the run that dies
+with patient_rank_observer(grace) if patient else contextlib.nullcontext():
+    subprocess_script._launch_process_observer([rank1])  # what Lightning's launcher calls
+time.sleep(busy)  # this process outside any collective call (a slow step, a checkpoint being written)
+raise SystemExit(2)  # the fit failed by itself, as gloo's closed connection makes it
+"""
+
+
+@pytest.mark.parametrize("patient, grace, busy, code", [
+    (False, 30, 8, -9),  # Lightning's own: killed at its next poll (5 s), before the fit could fail by itself
+    (True, 30, 8, 2),    # ablate's: the fit fails by itself within the grace and says why
+    (True, 1, 60, -9),   # still busy after the grace: killed, with a line that says why
+])
+def test_a_dead_process_of_a_ddp_run_lets_this_one_fail_by_itself(patient, grace, busy, code):
+    done = subprocess.run([sys.executable, "-c", WATCHED, str(grace), str(busy), "patient" if patient else "own"],
+                          capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert done.returncode == code, done.stderr[-2000:]
+    killed_line = "another process of this run ended (process 1 (pid"
+    assert (killed_line in done.stderr) == (patient and code == -9), done.stderr[-2000:]

@@ -23,6 +23,7 @@ from ablate.checks import validate, validate_driving
 from ablate.config import ConfigError, boolean, integer
 from ablate.data.benchmark import benchmark_record, ensure_benchmark
 from ablate.data.pcpnet import SPLIT_LABELS
+from ablate.distributed import patient_rank_observer
 from ablate.evaluation import evaluate_shapes
 from ablate.lit import NormalEstimationModule, gather_predictions, predict_all
 from ablate.runs.atomic import atomic_write_text
@@ -251,7 +252,8 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
         log.info("resuming %s from %s (saved in epoch %d at step %d)", run_dir, resume[0].relative_to(run_dir),
                  resume[1]["epoch"], resume[1]["step"])
     # With a progress bar on the console, log lines are written above it (tqdm.write), not into it.
-    with logging_redirect_tqdm() if trainer.progress_bar_callback is not None else contextlib.nullcontext():
+    with (logging_redirect_tqdm() if trainer.progress_bar_callback is not None else contextlib.nullcontext(),
+          patient_rank_observer()):
         try:
             # Lightning loads the checkpoint again: weights only there too, even under
             # TORCH_FORCE_NO_WEIGHTS_ONLY_LOAD=1 or if the file was replaced since resume_point checked it.

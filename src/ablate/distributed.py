@@ -1,0 +1,77 @@
+"""A multi-process (ddp) run whose other process dies: this process says so and records it.
+
+Lightning's launcher watches the processes it started with a thread that polls every 5 s and, on
+the first that ended with an error, SIGKILLs the others and this one. When its poll comes before
+this process's next collective call (a slow step, a checkpoint being written, a loaded machine),
+the run ends with exit 137, no message and its summary still "running". The thread below waits
+``grace`` seconds first: gloo's "Connection closed by peer" at the next collective call then fails
+the fit as any error does (the summary says "failed", the last line says how to resume), and only
+a process still stuck after the grace (NCCL can wait for its timeout) is killed, with a line that
+says why.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Iterator
+
+log = logging.getLogger(__name__)
+
+GRACE_SECONDS = 30.0
+
+
+def _observer_class():
+    from lightning.fabric.strategies.launchers.subprocess_script import _ChildProcessObserver
+
+    class PatientObserver(_ChildProcessObserver):
+        grace = GRACE_SECONDS
+
+        def _terminate_all(self) -> None:
+            for proc in self._child_processes:
+                proc.send_signal(signal.SIGKILL)  # a process that failed or stopped: the others cannot go on
+            time.sleep(self.grace)  # a daemon thread: it ends with this process if the fit fails first
+            dead = ", ".join(f"process {rank} (pid {proc.pid}) exit {proc.returncode}"
+                             for rank, proc in enumerate(self._child_processes, start=1) if proc.returncode)
+            log.error("another process of this run ended (%s) and this one did not stop within %.0f s; it is "
+                      "killed now; the same command resumes from the last checkpoint", dead, self.grace)
+            logging.shutdown()
+            os.kill(self._main_pid, signal.SIGKILL)
+
+    return PatientObserver
+
+
+@contextlib.contextmanager
+def patient_rank_observer(grace: float = GRACE_SECONDS) -> Iterator[None]:
+    """While open, processes Lightning starts for ddp are watched by :func:`_observer_class`'s
+    thread (``grace`` seconds before this process is killed) instead of Lightning's own."""
+    from lightning.pytorch.strategies.launchers import subprocess_script
+
+    observer = _observer_class()
+
+    def launch(child_processes: list[subprocess.Popen]) -> None:
+        thread = observer(main_pid=os.getpid(), child_processes=child_processes)
+        thread.grace = grace
+        thread.start()
+
+    with _replaced(subprocess_script, "_launch_process_observer", launch):
+        yield
+
+
+@contextlib.contextmanager
+def _replaced(owner, name: str, value) -> Iterator[None]:
+    """``owner.name`` is ``value`` while open. Lightning offers no setting for its observer; if a
+    release renames the function, the run keeps Lightning's own (and the test of this fails)."""
+    if not hasattr(owner, name):
+        yield
+        return
+    original = getattr(owner, name)
+    setattr(owner, name, value)
+    try:
+        yield
+    finally:
+        setattr(owner, name, original)
