@@ -139,7 +139,7 @@ def test_sweep_survives_a_failing_job_and_the_report_lists_it(small_data, tmp_pa
     # The line names the failed run's folder, not the working directory.
     assert f"1 of 2 runs of the sweep did not finish ({failed}); " in result.stderr
 
-    report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), module="ablate report")
+    report = ablate("--runs", str(sweep), "--out", str(tmp_path / "reports"), "--table", "table1", module="ablate report")
     assert report.returncode == 0, report.stderr
     readme = (tmp_path / "reports" / "README.md").read_text()
     assert "n18-o7" in readme and "jet order must be 1, 2, 3 or 4" in readme

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,13 +34,22 @@ def ddp_run(small_data, tmp_path_factory):
     return folder
 
 
-def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run, small_data, tmp_path):
+@pytest.fixture(scope="module")
+def one_process_runs(small_data, tmp_path_factory) -> dict[int, Path]:
+    """The same config in one process (in this one, as a sweep's jobs run), seeds 0 to 2."""
+    root = tmp_path_factory.mktemp("one-process")
+    for seed in range(3):
+        run([*config(small_data), f"seed={seed}"], root / str(seed))
+    return {seed: root / str(seed) for seed in range(3)}
+
+
+def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run, one_process_runs):
     summary = runs.read_summary(ddp_run)
     assert summary.status == "complete" and summary.settings["trainer.devices"] == 2
     assert summary.machine["torch_threads"] >= 1
     metrics = runs.read_metrics(ddp_run, summary)
-    single = run(config(small_data), tmp_path / "single")
-    reference = runs.read_metrics(tmp_path / "single", single)
+    single = one_process_runs[0]
+    reference = runs.read_metrics(single, runs.read_summary(single))
     assert metrics[["split", "shape", "n_points"]].equals(reference[["split", "shape", "n_points"]])
     for name in reference["shape"]:
         normals = np.loadtxt(ddp_run / runs.NORMALS_DIR / f"{name}.normals")
@@ -47,17 +57,17 @@ def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run
         assert len(normals) == len(pidx) == 40 and len(set(pidx.tolist())) == 40
     # Rank 1 leaves its Hydra log only; results, checkpoints and TensorBoard are rank 0's.
     # (the in-process single run has no command line: no Hydra log and no .hydra/)
-    one_process = {p.name for p in (tmp_path / "single").iterdir()} | {"run.log", ".hydra"}
+    one_process = {p.name for p in single.iterdir()} | {"run.log", ".hydra"}
     assert {p.name for p in ddp_run.iterdir()} == one_process | {"train_ddp_process_1.log"}
     assert "Average RMSE" not in (ddp_run / "train_ddp_process_1.log").read_text()
     writers = {p.name.split(".")[-2] for p in (ddp_run / "tensorboard").rglob("events.out.tfevents.*")}
     assert len(writers) == 1  # one process (pid) wrote TensorBoard's event files
 
 
-def test_its_metrics_lie_within_the_seed_spread_of_one_process(ddp_run, small_data, tmp_path):
+def test_its_metrics_lie_within_the_seed_spread_of_one_process(ddp_run, one_process_runs):
     """Two processes train on halves of each epoch's batches (twice the batch, half the steps)."""
     ddp = runs.read_summary(ddp_run).average["rmse"]
-    seeds = [run([*config(small_data), f"seed={s}"], tmp_path / str(s)).average["rmse"] for s in range(3)]
+    seeds = [runs.read_summary(folder).average["rmse"] for folder in one_process_runs.values()]
     spread = max(seeds) - min(seeds)
     assert min(seeds) - spread <= ddp <= max(seeds) + spread, (ddp, seeds)
 

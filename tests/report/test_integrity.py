@@ -34,7 +34,6 @@ def table3_cell(out, row="Average", metric="rmse"):
     lambda m: m.write_text(m.read_text().replace("10.9", "abc", 1)),  # a non-number
     lambda m: m.write_text("".join(line for line in m.read_text().splitlines(True) if not line.startswith("Stripes,"))),
 ])
-@pytest.mark.slow
 def test_a_corrupted_metrics_file_is_flagged_and_not_averaged(tmp_path, capsys, corrupt):
     bad = two_seeds(tmp_path)
     corrupt(bad / "metrics.csv")
@@ -42,7 +41,7 @@ def test_a_corrupted_metrics_file_is_flagged_and_not_averaged(tmp_path, capsys, 
     error = status.loc["meshes/cpu/baseline/r256-s1", "error"]
     assert status.loc["meshes/cpu/baseline/r256-s1", "status"] == "malformed"
     assert f"{bad / 'metrics.csv'}: not the file the run wrote" in error
-    assert main(["--runs", str(tmp_path), "--out", str(tmp_path / "out")]) == 1
+    assert main(["--runs", str(tmp_path), "--out", str(tmp_path / "out"), "--table", "table3"]) == 1
     printed = capsys.readouterr()
     assert "meshes/cpu/baseline/r256-s1: malformed" in printed.out and "1 run(s) left out" in printed.err
     cell = table3_cell(tmp_path / "out")
@@ -53,7 +52,7 @@ def test_a_corrupted_metrics_file_is_flagged_and_not_averaged(tmp_path, capsys, 
 def test_a_run_without_a_split_is_listed(tmp_path):
     run = write_run(tmp_path, "meshes/cpu/baseline/r256-s0", ["+experiment=baseline"], 0, 10.0, splits=SPLITS[:5])
     assert collect_status(tmp_path).loc[0, "status"] == "complete"
-    report = build_report(tmp_path, tmp_path / "out")
+    report = build_report(tmp_path, tmp_path / "out", tables=["table3"])
     table3 = next(t for t in report.tables if t.spec.name == "table3")
     assert f"{COLUMN}: run meshes/cpu/baseline/r256-s0 has no results for split(s) Stripes" in table3.missing
     assert pd.isna(table3_cell(tmp_path / "out")["mean"])  # no Average from five splits
@@ -61,22 +60,21 @@ def test_a_run_without_a_split_is_listed(tmp_path):
     assert run.exists()
 
 
-@pytest.mark.slow
 def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path, capsys):
     two_seeds(tmp_path / "runs")
-    build_report(tmp_path / "runs", tmp_path / "out")
+    build_report(tmp_path / "runs", tmp_path / "out", tables=["table3"])
     results = tmp_path / "out" / "results.csv"
     lines = results.read_text().splitlines(True)
 
     cut = tmp_path / "cut.csv"
     cut.write_text("".join(lines)[:-7])  # inside the last line
-    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "a")]) == 2
+    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "a"), "--table", "table3"]) == 2
     assert capsys.readouterr().err.strip() == (
         f"error: {cut}: the last line is incomplete (the file was truncated); rebuild it from the run folders")
 
     for keep, runs_left in ((len(lines) - 3, 2), (9, 1)):  # at a line boundary, in the second run or the only one
         cut.write_text("".join(lines[:keep]))
-        assert main(["--from-csv", str(cut), "--out", str(tmp_path / "b")]) == 1
+        assert main(["--from-csv", str(cut), "--out", str(tmp_path / "b"), "--table", "table3"]) == 1
         printed = capsys.readouterr()
         shortened = "meshes/cpu/baseline/r256-s1" if runs_left == 2 else "meshes/cpu/baseline/r256-s0"
         assert f"{shortened}: malformed: " in printed.out and "but its run_shapes column says 12" in printed.out
@@ -86,13 +84,13 @@ def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path,
             assert table3_cell(tmp_path / "b", row="None")["n_seeds"] == 0  # nothing from the partial run
 
     cut.write_text(lines[0])  # only the header is left
-    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "h")]) == 2
+    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "h"), "--table", "table3"]) == 2
     assert "no result rows below the header" in capsys.readouterr().err
 
     bad = lines[:]
     bad[5] = bad[5].replace(",100\n", ",many\n")
     cut.write_text("".join(bad))
-    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "c")]) == 1
+    assert main(["--from-csv", str(cut), "--out", str(tmp_path / "c"), "--table", "table3"]) == 1
     assert f"{cut} line 6: n_points='many' is not a valid number" in capsys.readouterr().out
 
 

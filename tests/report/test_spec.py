@@ -82,3 +82,25 @@ def test_selector_is_what_the_runner_records():
     assert "selection.k" not in base.settings
     assert base == config.selector(Column("y", ("+experiment=baseline",)), "meshes", "cpu", 1)
     assert not config.selector(Column("p", ("+experiment=pca",)), "meshes", "cpu", 0).learned
+
+
+@pytest.mark.parametrize("overrides", [("+experiment=full", "k=50"), ("+experiment=pca",),
+                                       ("+experiment=deepfit_release", "datamodule.seed=7")])
+def test_one_composition_per_column_gives_each_seed_what_composing_it_gives(overrides):
+    """The report composes a column once and sets the seed; the runner composes ``seed=S``."""
+    from hydra import compose, initialize_config_dir
+
+    from ablate.config import CONF_DIR
+    from ablate.report.collect import canonical
+    from ablate.resolvers import register_resolvers
+    from ablate.runs.identity import flat_settings, identity_inputs, selected_choices
+
+    config = TableConfig()
+    register_resolvers()
+    for seed in (0, 3, 1):
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose("config", overrides=["data=meshes", "budget=cpu", *overrides, f"seed={seed}"],
+                          return_hydra_config=True)
+        selector = config.selector(Column("x", overrides), "meshes", "cpu", seed)
+        assert selector.choices == selected_choices(dict(cfg.hydra.runtime.choices))
+        assert selector.settings == {k: canonical(v) for k, v in flat_settings(identity_inputs(cfg)).items()}

@@ -55,6 +55,10 @@ class TableConfig:
             if not directory.is_dir():
                 raise ConfigError(f"config dir {directory} does not exist")
         self._open = False
+        # The config files as they are now: compositions are shared between reports of one
+        # process (tests, a notebook) while no file was changed, added or removed.
+        self._files = tuple(sorted((str(path), path.stat().st_mtime_ns, path.stat().st_size)
+                                   for folder in (CONF_DIR, *self.config_dirs) for path in folder.rglob("*.yaml")))
 
     @contextmanager
     def session(self):
@@ -84,17 +88,17 @@ class TableConfig:
 
     def table(self, name: str) -> TableSpec:
         """The spec of ``table/NAME.yaml``; a malformed file is a ConfigError naming it and the key."""
-        with self.session():
-            cfg = self._compose([f"+table={name}"], hydra=True)
-        return table_spec(name, cfg)
+        return table_spec(name, self._composed([f"+table={name}"]))
 
     def selector(self, column: Column, data: str, budget: str, seed: int, extra: Sequence[str] = ()) -> Selector:
         """What the runner records for the run of ``column`` on ``data``/``budget`` at ``seed``."""
-        overrides = [f"data={data}", f"budget={budget}", *extra, *column.overrides, f"seed={seed}"]
-        key = (tuple(self.config_dirs), column.external, *overrides)
+        overrides = [f"data={data}", f"budget={budget}", *extra, *column.overrides]
+        key = (self._files, tuple(self.config_dirs), column.external, *overrides, f"seed={seed}")
         if key not in _SELECTORS:
-            with self.session():
-                cfg = self._compose(overrides, hydra=True)
+            cfg = self._composed(overrides)
+            # The seed, given last, is a value and no choice of a group: one composition serves every
+            # seed (a test compares it with composing each), a third of a report's time otherwise.
+            cfg.seed = seed
             if column.external is not None:
                 # Another method's results: what `ablate evaluate normals_dir=... label=NAME` records.
                 inputs = external_inputs(column.external, "", {}, cfg.datamodule.eval_points)
@@ -106,6 +110,14 @@ class TableConfig:
                 _SELECTORS[key] = Selector(choices, {k: canonical(v) for k, v in flat_settings(inputs).items()})
         return _SELECTORS[key]
 
+    def _composed(self, overrides: list[str]):
+        key = (self._files, tuple(self.config_dirs), *overrides)
+        if key not in _COMPOSED:
+            with self.session():
+                _COMPOSED[key] = self._compose(overrides, hydra=True)
+        return _COMPOSED[key]
 
-# Composed selectors, per process: the config files do not change while a report is built.
+
+# Composed configs and selectors, per process, keyed by the config files' state (TableConfig._files).
+_COMPOSED: dict[tuple, object] = {}
 _SELECTORS: dict[tuple, Selector] = {}
