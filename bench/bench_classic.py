@@ -36,7 +36,7 @@ from ablate.classic import estimate_normals
 
 
 def ours(points: np.ndarray, method: str, k: int) -> np.ndarray:
-    return estimate_normals(points, method, neighbors=k, order=2)
+    return estimate_normals(points, method, neighbors=k, order=2).normals
 
 
 def cgal(point_set, method: str, k: int) -> None:

@@ -56,7 +56,7 @@ def main() -> None:
         for precision in PRECISIONS:
             def step(precision=precision):
                 normals[precision] = learned_normals(points, trained.module, trained.points_per_patch, args.chunk,
-                                                     progress=False, precision=precision)
+                                                     progress=False, precision=precision).normals
             times[precision] += wall_times(step, 1)
     print(f"load average after: {os.getloadavg()[0]:.1f}")
     rmse = {p: shape_metrics(angle_errors(normals[p][index], truth[index]))["rmse"] for p in PRECISIONS}

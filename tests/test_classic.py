@@ -34,7 +34,7 @@ def test_tilted_plane_is_exact_in_the_world_frame(method):
     v = np.cross(normal, u)
     st = rng.uniform(-1, 1, size=(500, 2)) * [1.0, 0.4]
     cloud = st[:, :1] * u + st[:, 1:] * v + rng.normal(size=3)
-    got = estimate_normals(cloud, method, neighbors=18)
+    got = estimate_normals(cloud, method, neighbors=18).normals
     assert got.shape == (500, 3)
     assert unoriented_degrees(got, np.broadcast_to(normal, got.shape)).max() < 1e-3  # float32 patches
 
@@ -47,7 +47,7 @@ def test_pca_shortcut_equals_the_experiment_path():
     patches = extractor.extract(np.arange(len(cloud)), 19)
     with torch.no_grad():
         expected = to_world(classic_estimator("pca")(patches.points).normal, patches.rotation).double().numpy()
-    assert unoriented_degrees(estimate_normals(cloud, "pca", neighbors=18), expected).max() < 1e-3
+    assert unoriented_degrees(estimate_normals(cloud, "pca", neighbors=18).normals, expected).max() < 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +76,7 @@ def cgal_normals(point_set, method: str, k: int) -> np.ndarray:
 def test_matches_cgal_on_the_official_armadillo(cgal_cloud, method, k):
     points, point_set = cgal_cloud
     reference = cgal_normals(point_set, method, k)
-    ours = estimate_normals(points, method, neighbors=k, order=2)
+    ours = estimate_normals(points, method, neighbors=k, order=2).normals
     diff = unoriented_degrees(ours, reference)
     assert np.median(diff) < 0.01
     assert np.percentile(diff, 99) < 0.1

@@ -34,7 +34,7 @@ def test_bf16_predict_differs_from_float32_by_rounding_only(trained):
     points = np.loadtxt(f"{root}/sphere_analytic.xyz", dtype=np.float32)  # smooth: no normal is near a tie
     trained_run = load_run(run_dir)
     fp32, bf16 = (learned_normals(points, trained_run.module, trained_run.points_per_patch, progress=False,
-                                  precision=precision) for precision in ("32", "bf16"))
+                                  precision=precision).normals for precision in ("32", "bf16"))
     assert not np.array_equal(bf16, fp32)  # bf16 ran, in whichever thread or process computed a chunk
     np.testing.assert_allclose(np.linalg.norm(bf16, axis=1), 1, atol=1e-5)
     angles = angle_errors(bf16, fp32)

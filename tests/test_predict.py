@@ -73,7 +73,7 @@ def test_classic_method_needs_no_run(trained, tmp_path):
     _, root = trained
     cloud = f"{root}/octahedron.xyz"
     points, normals, _ = predict(_cfg(method="jet", neighbors=12, jet_order=2, input=cloud, output="x.npy"))
-    np.testing.assert_array_equal(normals, estimate_normals(points, "jet", neighbors=12, order=2))
+    np.testing.assert_array_equal(normals, estimate_normals(points, "jet", neighbors=12, order=2).normals)
 
 
 def test_orient_makes_the_normals_of_a_sphere_consistent(tmp_path):

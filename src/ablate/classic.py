@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import torch
 
@@ -23,20 +25,18 @@ def classic_estimator(method: str, order: int = 2) -> NormalEstimator:
     return NormalEstimator(None, UniformWeighting(), NoSelection(), NoUpdate(), fits[method]())
 
 
-@torch.no_grad()
-def degenerate_points(points: np.ndarray, size: int) -> int:
-    """How many points of a cloud (N, 3) have a neighbourhood of ``size`` points (the point and
-    its nearest neighbours) that spans no plane: coincident or collinear points, whose normal no
-    estimator can give (geometry.pca.degenerate)."""
-    extractor = PatchExtractor(points)
-    cloud = torch.from_numpy(extractor.points)
-    return sum(int(degenerate(cloud[extractor.neighbors(extractor.spatial_order[start:start + CHUNK], size)[0]]).sum())
-               for start in range(0, len(points), CHUNK))
+class CloudNormals(NamedTuple):
+    """Unoriented normals (N, 3) of every point of a cloud, and how many of its points have a
+    neighbourhood that spans no plane (coincident or collinear points, geometry.pca.degenerate):
+    their normals are arbitrary, and no estimator can give one."""
+
+    normals: np.ndarray
+    degenerate: int
 
 
 @torch.no_grad()
-def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 18, order: int = 2) -> np.ndarray:
-    """Unoriented normals (N, 3) of every point of a cloud (N, 3).
+def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 18, order: int = 2) -> CloudNormals:
+    """The :class:`CloudNormals` of a cloud (N, 3).
 
     Each point's patch is the point and its `neighbors` nearest neighbours (CGAL's k), as in
     CGAL's jet_estimate_normals / pca_estimate_normals. The jet is fitted by the classic
@@ -56,9 +56,11 @@ def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 1
             patches = extractor.patches(idx, dist)
             return to_world(estimator(patches.points).normal, patches.rotation)
 
-    normals = torch.empty_like(cloud)
+    normals, spanning_no_plane = torch.empty_like(cloud), 0
     # Spatially consecutive points: their neighbourhoods overlap, so k-NN and gathers hit cache.
     for start in range(0, len(points), CHUNK):
         query = extractor.spatial_order[start : start + CHUNK]
-        normals[query] = fit(*extractor.neighbors(query, neighbors + 1)).to(normals.dtype)
-    return normals.numpy()
+        idx, dist = extractor.neighbors(query, neighbors + 1)
+        normals[query] = fit(idx, dist).to(normals.dtype)
+        spanning_no_plane += int(degenerate(cloud[idx]).sum())
+    return CloudNormals(normals.numpy(), spanning_no_plane)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -21,15 +22,18 @@ from ablate.checks import check_jet_points, jet_order
 from ablate.config import ConfigError, boolean, integer
 from ablate.model.precision import inference_precision, networks_in
 
+if TYPE_CHECKING:
+    from ablate.classic import CloudNormals
+
 log = logging.getLogger("ablate.predict")
 
 MAX_CHUNK = 4096  # patches per batch: about 2.5 GB each, one batch in flight per thread
 
 
 def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progress: bool = True,
-                    precision: str = "32") -> np.ndarray:
-    """Unoriented normals (N, 3) float32 of every point of ``points`` (N, 3) from a trained module,
-    its networks at ``precision`` (model/precision.py: "32" or "bf16").
+                    precision: str = "32") -> CloudNormals:
+    """The :class:`~ablate.classic.CloudNormals` (float32) of ``points`` (N, 3) from a trained
+    module, its networks at ``precision`` (model/precision.py: "32" or "bf16").
 
     The chunks go to one worker process per torch thread (forked, so the model and the KD-tree
     are shared, not copied), each running torch on one thread. The network is many small
@@ -39,13 +43,14 @@ def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progres
     (7x slower beside two busy processes; README, bench_predict.py --busy). A chunk's normals are
     the same in every bit whichever worker computes it.
     """
+    from ablate.classic import CloudNormals
     from ablate.data.patches import PatchExtractor
 
     if len(points) < r:
         raise ConfigError(f"the cloud has {len(points)} points, but the model's patches need r={r}")
     extractor = PatchExtractor(points)
     extractor.neighbors(extractor.spatial_order[:1], r)  # builds the KD-tree once, before workers share it
-    normals = np.empty((len(points), 3), dtype=np.float32)
+    normals, spanning_no_plane = np.empty((len(points), 3), dtype=np.float32), 0
     workers = torch.get_num_threads()
     context = _fork_context() if workers > 1 else None
     global _CHUNK_WORK
@@ -58,15 +63,16 @@ def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progres
         done = pool.imap_unordered(_predict_chunk, starts) if pool else map(_predict_chunk, starts)
         with tqdm(total=len(points), unit="pt", unit_scale=True, desc="normals",
                   disable=None if progress else True) as bar:
-            for query, chunk_normals in done:
+            for query, chunk_normals, chunk_degenerate in done:
                 normals[query] = chunk_normals
+                spanning_no_plane += chunk_degenerate
                 bar.update(len(query))
     finally:
         if pool:
             pool.terminate()  # an error or Ctrl-C does not wait for the queued chunks
         torch.set_num_threads(threads)
         _CHUNK_WORK = None
-    return normals
+    return CloudNormals(normals, spanning_no_plane)
 
 
 _CHUNK_WORK = None  # (extractor, module, r, chunk, precision) while learned_normals runs; forked workers inherit it
@@ -90,17 +96,21 @@ def _worker_start() -> None:
     torch.set_num_threads(1)
 
 
-def _predict_chunk(start: int) -> tuple[np.ndarray, np.ndarray]:
-    """(query indices (C,), their normals (C, 3) float32 in the cloud's frame) of the chunk at ``start``."""
+def _predict_chunk(start: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """(query indices (C,), their normals (C, 3) float32 in the cloud's frame, how many of their
+    neighbourhoods span no plane) of the chunk at ``start``."""
     from ablate.data.patches import to_world
+    from ablate.geometry.pca import degenerate
 
     extractor, module, r, chunk, precision = _CHUNK_WORK
     query = extractor.spatial_order[start:start + chunk]
-    patches = extractor.extract(query, r)
+    idx, dist = extractor.neighbors(query, r)
+    patches = extractor.patches(idx, dist)
     with torch.inference_mode():
         with networks_in(precision):  # autocast is per thread: entered where the chunk runs; the frame back in float32
             out = module.estimator(patches.points, fitted_only=True)
-        return query, to_world(out.normal.float(), patches.rotation).numpy()
+        spanning_no_plane = int(degenerate(torch.from_numpy(extractor.points)[idx]).sum())
+        return query, to_world(out.normal.float(), patches.rotation).numpy(), spanning_no_plane
 
 
 def orient_normals(points: np.ndarray, normals: np.ndarray, k: int) -> np.ndarray:
@@ -148,31 +158,28 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
     if orient_neighbors is not None and orient_neighbors >= len(points):
         raise ConfigError(f"orient_neighbors={orient_neighbors}: a point of this cloud has at most {len(points) - 1} "
                           f"neighbours; give orient_neighbors <= {len(points) - 1}")
-    normals, source, size = _normals(cfg, points, chunk, precision)
-    _name_degenerate(cfg.input, points, size)
+    (normals, spanning_no_plane), source, size = _normals(cfg, points, chunk, precision)
+    _name_degenerate(cfg.input, spanning_no_plane, len(points), size)
     if cfg.orient:
         normals = orient_normals(points, normals, orient_neighbors)
         source += ", oriented"
     return points, normals, source
 
 
-def _name_degenerate(path: str, points: np.ndarray, size: int) -> None:
-    """A warning with the count of points whose neighbourhood spans no plane (their normals are
-    arbitrary); a refusal when that is every point."""
-    from ablate.classic import degenerate_points
-
-    bad = degenerate_points(points, size)
-    if bad == len(points):
+def _name_degenerate(path: str, bad: int, n_points: int, size: int) -> None:
+    """A warning with the count (``bad``) of points whose neighbourhood of ``size`` points spans
+    no plane (their normals are arbitrary); a refusal when that is every point."""
+    if bad == n_points:
         raise ConfigError(f"{path}: the neighbourhood of every point ({size} points) is coincident or collinear: "
                           "no normal exists; is this a surface scan?")
     if bad:
         log.warning("%d of %d points have a neighbourhood of %d points that is coincident or collinear: "
-                    "their normals are arbitrary", bad, len(points), size)
+                    "their normals are arbitrary", bad, n_points, size)
 
 
-def _normals(cfg: DictConfig, points: np.ndarray, chunk: int, precision: str) -> tuple[np.ndarray, str, int]:
-    """(normals, what computed them, the points in each neighbourhood); ``precision`` is that of
-    a trained run's networks (a classic method has none)."""
+def _normals(cfg: DictConfig, points: np.ndarray, chunk: int, precision: str) -> tuple[CloudNormals, str, int]:
+    """(the normals, what computed them, the points in each neighbourhood); ``precision`` is that
+    of a trained run's networks (a classic method has none)."""
     from ablate.classic import estimate_normals
 
     if cfg.run is not None:

@@ -14,6 +14,7 @@ from ablate.data.pcpnet import (
     PCPNetFormatError,
     PointCloud,
     check_benchmark,
+    parse_table,
     read_shape,
     read_shape_list,
     write_shape,
@@ -165,3 +166,21 @@ def test_check_benchmark(tmp_path, tiny_benchmark):
         check_benchmark(copy)
     message = str(err.value)
     assert "\n" not in message and SPLITS["Stripes"] in message and TRAIN_LIST in message
+
+
+@pytest.mark.parametrize("text, ncols, dtype", [
+    ("1 2 3\n\n  4.5e-3\t-6 +7  \r\n8 9 1e10\n", 3, np.float64),  # blank line, tabs, signs, CRLF, exponents
+    ("0\n17\n  3\n", 1, np.int64),
+    ("1_000 2 3\n", 3, np.float64),  # Python's float takes the underscore, numpy's reader does not
+    ("3.0\n4\n", 1, np.int64),
+])
+def test_numpys_reader_and_the_line_by_line_one_agree(tmp_path, monkeypatch, text, ncols, dtype):
+    """Files the fast reader takes give what the line-by-line reader gives, in every bit and dtype."""
+    import ablate.data.pcpnet as pcpnet
+
+    path = tmp_path / "t.xyz"
+    path.write_bytes(text.encode())
+    fast = parse_table(path, ncols, dtype)
+    monkeypatch.setattr(pcpnet, "_well_formed_table", lambda *args: None)
+    slow = parse_table(path, ncols, dtype)
+    assert fast.dtype == slow.dtype and fast.shape == slow.shape and np.array_equal(fast, slow)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,12 +90,32 @@ def _read_lines(path: Path) -> list[str]:
         raise PCPNetFormatError(f"{path}: cannot read as text ({err})") from None
 
 
+def _well_formed_table(path: Path, ncols: int) -> np.ndarray | None:
+    """The table as numpy's C reader parses it, if that reader takes the file and finds ``ncols``
+    finite numbers on every non-blank line (a 100k-point cloud in a tenth of the line-by-line
+    time); else None, and parse_table's own reading names the first bad line."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # an empty file is a warning to loadtxt, an error here
+            values = np.loadtxt(path, dtype=np.float64, comments=None, ndmin=2, encoding="utf-8")
+    except (ValueError, UnicodeDecodeError, UserWarning, OSError):
+        return None
+    if values.shape[1] != ncols or len(values) == 0 or not np.isfinite(values).all():
+        return None
+    return values[:, 0] if ncols == 1 else values
+
+
 def parse_table(path: Path, ncols: int, dtype: type) -> np.ndarray:
     """Parse a whitespace-separated text table with ``ncols`` numbers per non-blank line.
 
     Returns (rows, ncols) float64 or int64 (``ncols == 1`` gives (rows,)). Raises
     PCPNetFormatError naming the file and the 1-based line of the first bad row.
     """
+    values = _well_formed_table(path, ncols)
+    if values is not None and dtype is not np.int64:
+        return values
+    if values is not None and (values == np.trunc(values)).all():
+        return values.astype(np.int64)
     lines = _read_lines(path)
     rows = [line.split() for line in lines]
     # Line numbers of the non-blank rows, so that errors found on the flat array name the line.
