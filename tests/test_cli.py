@@ -182,7 +182,7 @@ def test_a_table_column_that_cannot_compose_is_named_by_the_sweep_and_the_report
                     "--table", "typo", module="ablate report")
     assert report.returncode == 2
     assert report.stderr.strip() == ("error: table/typo.yaml: column 'mine': overrides data=procedural budget=cpu "
-                                     "+experiment=baselin seed=0: In 'config': Could not find 'experiment/baselin'")
+                                     "+experiment=baselin: In 'config': Could not find 'experiment/baselin'")
 
 
 def test_a_table_sweep_with_a_failed_run_says_so_and_exits_1(small_data, tmp_path):

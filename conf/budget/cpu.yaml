@@ -1,5 +1,5 @@
 # @package _global_
-# One experiment on the mesh benchmark in 2.5 (r = 256) to 5 (r = 512) minutes on 2 CPU cores.
+# One experiment on the mesh benchmark in about 1.5 (r = 256, quiet: 94 s measured) to 5 (r = 512) minutes on 2 CPU cores.
 # What it changes against the paper budget, and nothing else:
 budget:
   name: cpu

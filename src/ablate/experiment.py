@@ -303,9 +303,14 @@ def write_figures(run_dir: Path, names: list[str], datamodule, predicted: dict, 
     out = run_dir / "figures"
 
     def emit(fig, tag: str, path: Path) -> None:
-        for board in boards:
-            board.add_figure(tag, fig, trainer.global_step, close=False)
         figures.save(fig, path)
+        if boards:  # the written PNG itself: drawing the figure again for TensorBoard took as long as the PNG
+            from PIL import Image
+
+            with Image.open(path) as png:
+                image = np.asarray(png.convert("RGB"))
+            for board in boards:
+                board.add_image(tag, image, trainer.global_step, dataformats="HWC")
 
     for name in names:
         cloud, index = datamodule.cloud(name), datamodule.eval_indices(name)
