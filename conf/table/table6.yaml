@@ -2,7 +2,9 @@
 # Table 6 (not in the paper): ablate's DeepFit baseline against DeepFit's released training
 # (+experiment=deepfit_release), each difference of the release switched alone on ablate's
 # baseline, the full method (update + top-k, k = 50) on top of both, and the release with
-# ablate's zero-initialised transformers, alone and under the full method, at r = 256. README:
+# ablate's zero-initialised transformers, alone and under the full method, the paper's text
+# (+experiment=paper_text) and the release started as DeepFit starts its weight head
+# (+experiment=deepfit_release_init), each alone and under the full method, at r = 256. README:
 # "Differences from DeepFit's release". Columns as in table1.yaml.
 table:
   title: "Table 6: ablate's baseline against DeepFit's release, one difference at a time (r=256)"
@@ -24,3 +26,9 @@ table:
     - {label: release zero-init STN, overrides: [+experiment=deepfit_release, backbone.stn_init=zero], baseline: ablate}
     - {label: full on release zero-init STN, overrides: [+experiment=deepfit_release, backbone.stn_init=zero,
        selection=topk, update=pointwise, k=50], baseline: release zero-init STN}
+    - {label: paper text, overrides: [+experiment=paper_text], baseline: ablate}
+    - {label: full on paper text, overrides: [+experiment=paper_text, selection=topk, update=pointwise, k=50],
+       baseline: paper text}
+    - {label: release DeepFit init, overrides: [+experiment=deepfit_release_init], baseline: release}
+    - {label: full on release DeepFit init, overrides: [+experiment=deepfit_release_init, selection=topk,
+       update=pointwise, k=50], baseline: release DeepFit init}
