@@ -174,3 +174,29 @@ def test_batch_plans_shard_evenly_with_or_without_drop_last():
         assert [len(plan) for plan in plans] == [per_rank, per_rank]
     plans = [BatchPlan(lambda _: pairs, 12, False, drop_last=False, shard=(rank, 2), even_shards=True) for rank in (0, 1)]
     assert [[len(b) for b in plan] for plan in plans] == [[12, 12], [12, 4]]
+
+
+def test_a_batch_of_several_clouds_holds_in_every_bit_each_clouds_own_patches():
+    """assemble_batch makes the patches of every cloud of a batch in one computation; each row is
+    what that cloud's own extraction gives (PatchExtractor.extract), to the last bit."""
+    from ablate.data.datamodule import assemble_batch
+    from ablate.data.patches import PatchExtractor
+
+    rng = np.random.default_rng(5)
+    clouds = {name: rng.normal(size=(n, 3)) * [1.0, 2.0, 0.1] for name, n in (("a", 900), ("b", 1500), ("c", 700))}
+    normals = {name: torch.from_numpy(rng.normal(size=(len(c), 3)).astype(np.float32)) for name, c in clouds.items()}
+    names, r = list(clouds), 64
+    extractors = {name: PatchExtractor(c) for name, c in clouds.items()}
+    shapes = rng.integers(0, 3, 50)
+    pairs = torch.from_numpy(np.stack([shapes, [rng.integers(0, len(clouds[names[s]])) for s in shapes]], 1))
+
+    def neighbours_of(name, query):
+        idx, dist = extractors[name].neighbors(query.numpy(), r)
+        return torch.from_numpy(extractors[name].points), torch.from_numpy(idx), torch.from_numpy(dist)
+
+    batch = assemble_batch(pairs, names, r, neighbours_of, normals.get)
+    for row, (s, point) in enumerate(pairs.tolist()):
+        own = extractors[names[s]].extract(np.array([point]), r)
+        assert torch.equal(batch["points"][row], own.points[0]) and torch.equal(batch["rotation"][row], own.rotation[0])
+        assert torch.equal(batch["point_normals"][row], (normals[names[s]][own.neighbor_idx[0]] @ own.rotation[0]))
+        assert torch.equal(batch["normal"][row], normals[names[s]][point] @ own.rotation[0])

@@ -24,7 +24,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from ablate.config import ConfigError, one_of
-from ablate.data.patches import PatchExtractor, Patches, make_patches, nearest_neighbors
+from ablate.data.patches import PatchExtractor, nearest_neighbors, neighbourhood_patches
 from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
 
 DRAWS = ("per_shape", "pooled")  # how training patch centres are drawn (PatchDataModule)
@@ -52,28 +52,37 @@ class _CloudStore:
 
 
 def assemble_batch(pairs: torch.Tensor, names: list[str], r: int,
-                   patches_of: Callable[[str, torch.Tensor], Patches],
+                   neighbours_of: Callable[[str, torch.Tensor], tuple[torch.Tensor, torch.Tensor, torch.Tensor]],
                    normals_of: Callable[[str], torch.Tensor]) -> dict[str, torch.Tensor]:
-    """The batch dict (module docstring) of (B, 2) (shape, point) pairs, on their device, with
-    one vectorised extraction per cloud: patches_of(name, query (Q,)) -> Patches, normals_of(name)
-    -> that cloud's normals (N, 3) float32."""
+    """The batch dict (module docstring) of (B, 2) (shape, point) pairs, on their device:
+    neighbours_of(name, query (Q,)) -> (that cloud (N, 3) float64, neighbour indices (Q, r), their
+    distances (Q, r)), one k-NN search per cloud; the patches of all clouds in one computation
+    (a training batch holds a few patches of each of many clouds: per cloud, the calls cost more
+    than their arithmetic); normals_of(name) -> that cloud's normals (N, 3) float32."""
     b, device = len(pairs), pairs.device
-    out = {
-        "points": torch.empty(b, r, 3, device=device),
-        "normal": torch.empty(b, 3, device=device),
-        "point_normals": torch.empty(b, r, 3, device=device),
-        "rotation": torch.empty(b, 3, 3, device=device),
-        "shape": pairs[:, 0].clone(),
-        "index": pairs[:, 1].clone(),
-    }
+    neighbourhoods = torch.empty(b, r, 3, dtype=torch.float64, device=device)
+    idx = torch.empty(b, r, dtype=torch.int64, device=device)
+    dist = torch.empty(b, r, dtype=torch.float64, device=device)
+    groups = []
     for s in torch.unique(pairs[:, 0]).tolist():
         rows = torch.nonzero(pairs[:, 0] == s).squeeze(1)
         name, query = names[s], pairs[rows, 1]
-        patches, normals = patches_of(name, query), normals_of(name)
-        out["points"][rows] = patches.points
-        out["rotation"][rows] = patches.rotation
-        out["normal"][rows] = (normals[query].unsqueeze(1) @ patches.rotation).squeeze(1)
-        out["point_normals"][rows] = normals[patches.neighbor_idx] @ patches.rotation
+        cloud, idx[rows], dist[rows] = neighbours_of(name, query)
+        neighbourhoods[rows] = cloud[idx[rows]]
+        groups.append((rows, name, query))
+    patches = neighbourhood_patches(neighbourhoods, idx, dist)
+    out = {
+        "points": patches.points,
+        "normal": torch.empty(b, 3, device=device),
+        "point_normals": torch.empty(b, r, 3, device=device),
+        "rotation": patches.rotation,
+        "shape": pairs[:, 0].clone(),
+        "index": pairs[:, 1].clone(),
+    }
+    for rows, name, query in groups:
+        normals, rotation = normals_of(name), patches.rotation[rows]
+        out["normal"][rows] = (normals[query].unsqueeze(1) @ rotation).squeeze(1)
+        out["point_normals"][rows] = normals[idx[rows]] @ rotation
     return out
 
 
@@ -89,8 +98,12 @@ class PatchBatches(Dataset):
         pairs = torch.from_numpy(np.asarray(pairs, dtype=np.int64))
         if self.pairs_only:
             return {"pairs": pairs, "loader": self.pairs_only}
-        return assemble_batch(pairs, self.names, self.r,
-                              lambda name, query: self.store.extractor(name).extract(query.numpy(), self.r),
+        def neighbours_of(name: str, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+            extractor = self.store.extractor(name)
+            idx, dist = extractor.neighbors(query.numpy(), self.r)
+            return torch.from_numpy(extractor.points), torch.from_numpy(idx), torch.from_numpy(dist)
+
+        return assemble_batch(pairs, self.names, self.r, neighbours_of,
                               lambda name: torch.from_numpy(self.store.cloud(name).normals))
 
 
@@ -330,11 +343,11 @@ class PatchDataModule(lightning.LightningDataModule):
         pairs = batch["pairs"] if self.device == "auto" else batch["pairs"].to(self.device)
         names = {"train": self.train_names, "val": self.val_names, "test": self.test_names}[batch["loader"]]
 
-        def patches_of(name: str, query: torch.Tensor) -> Patches:
+        def neighbours_of(name: str, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
             cloud = self._on_device(name, pairs.device)[0]
-            return make_patches(cloud, *nearest_neighbors(cloud, query, self.r))
+            return cloud, *nearest_neighbors(cloud, query, self.r)
 
-        return assemble_batch(pairs, names, self.r, patches_of, lambda name: self._on_device(name, pairs.device)[1])
+        return assemble_batch(pairs, names, self.r, neighbours_of, lambda name: self._on_device(name, pairs.device)[1])
 
     def _on_device(self, name: str, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
         """A cloud's points (N, 3) float64 and normals (N, 3) float32 on ``device``, moved once."""

@@ -111,11 +111,19 @@ class PatchExtractor:
 def make_patches(cloud: torch.Tensor, idx: torch.Tensor, dist: torch.Tensor) -> Patches:
     """Patches of a cloud (N, 3) float64 from neighbour lists idx (Q, r) int64, each query first,
     and their ascending distances (Q, r) float64, on the cloud's device."""
-    center = cloud[idx[:, 0]]
+    return neighbourhood_patches(cloud[idx], idx, dist)
+
+
+def neighbourhood_patches(neighbourhoods: torch.Tensor, idx: torch.Tensor, dist: torch.Tensor) -> Patches:
+    """Patches of neighbourhoods (Q, r, 3) float64 (``cloud[idx]``, each query point first; rows
+    may come from different clouds), their indices idx (Q, r) into their clouds and ascending
+    distances (Q, r) float64. Each patch is computed alone: a batch of several clouds is made in
+    one call, and gives in every bit what one call per cloud gives."""
+    center = neighbourhoods[:, 0]
     # Distances come sorted: the last one is the patch radius.
     scale = dist[:, -1]
     scale = torch.where(scale > 0, scale, 1.0)  # a patch of coincident points stays at the origin
-    unit = (cloud[idx] - center[:, None]) / scale[:, None, None]  # (Q, r, 3)
+    unit = (neighbourhoods - center[:, None]) / scale[:, None, None]  # (Q, r, 3)
     rotation = pca_frame(unit)  # float64, PCA about the patch mean
     local = unit @ rotation
     return Patches(points=local.float(), rotation=rotation.float(), center=center.float(), scale=scale.float(),
