@@ -116,3 +116,16 @@ def test_the_report_refuses_impossible_metrics_and_contradicting_runs(tmp_path):
     assert any(f"contradiction at seed 0: {a.relative_to(root)}, {b.relative_to(root)} are one run with different "
                "per-shape metrics; none is used" in line for line in table.missing)
     assert table.metrics["rmse"].text.loc["Average", "256 baseline"] == "—"
+
+
+def test_a_setting_added_later_keeps_its_runs_out_of_the_columns_of_its_earlier_value(tmp_path):
+    """weighting.init came after the release's runs: it is left out of their identity at its
+    earlier value, so the "release" column's selector has no such key. A run with
+    ``weighting.init: joint`` (+experiment=deepfit_release_init) is still not that column's run."""
+    for seed in (0, 1):
+        write_run(tmp_path, f"meshes/cpu/deepfit_release/s{seed}", ["+experiment=deepfit_release"], seed, 12.0)
+        write_run(tmp_path, f"meshes/cpu/deepfit_release_init/s{seed}", ["+experiment=deepfit_release_init"], seed, 13.0)
+    report = build_report(tmp_path, tmp_path / "out", tables=["table6"])
+    average = report.tables[0].metrics["rmse"].text.loc["Average"]
+    assert average["release"] == "12.00 ± 0.00" and average["release DeepFit init"] == "13.00 ± 0.00"
+    assert not any("contradiction" in line for line in report.tables[0].missing)

@@ -16,7 +16,9 @@ import numpy as np
 import pandas as pd
 from scipy.stats import wilcoxon
 
-from .collect import METRICS, SPLITS
+from ablate.runs.identity import ADDED_LATER
+
+from .collect import METRICS, SPLITS, canonical
 from .spec import AVERAGE, Column, Selector, TableSpec
 
 IMPROVEMENT = "improv."
@@ -77,12 +79,20 @@ SelectorOf = Callable[[Column, int], Selector]
 
 
 def matching(results: pd.DataFrame, selector: Selector) -> pd.Series:
-    """Which rows belong to runs whose recorded choices and settings equal the selector's."""
+    """Which rows belong to runs whose recorded choices and settings equal the selector's.
+
+    A setting added after runs were recorded (runs.identity.ADDED_LATER) is left out of an
+    identity at its earlier value, so a selector without it asks for that value: a run that
+    recorded another value (``weighting.init: joint``) is not that column's run.
+    """
     keep = pd.Series(True, index=results.index)
     for key, value in (*selector.choices.items(), *selector.settings.items()):
         if key not in results.columns:
             return pd.Series(False, index=results.index)
         keep &= results[key] == value
+    for key, before in ADDED_LATER.items():
+        if key not in selector.settings and key in results.columns:
+            keep &= results[key].isna() | results[key].isin(["", canonical(before)])
     return keep
 
 
