@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from ablate.data.patches import PatchExtractor, to_world
+from ablate.data.patches import PatchExtractor, neighbourhood_patches, to_world
 from ablate.geometry.pca import CHUNK, degenerate, pca_normals
 from ablate.model.estimator import NormalEstimator
 from ablate.model.fit import JetFitter, PCAFitter
@@ -47,13 +47,13 @@ def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 1
     extractor = PatchExtractor(points)
     cloud = torch.from_numpy(extractor.points)
     if method == "pca":
-        def fit(idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
-            return pca_normals(cloud[idx])  # about the patch mean, as CGAL's
+        def fit(neighbourhoods: torch.Tensor, idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
+            return pca_normals(neighbourhoods)  # about the patch mean, as CGAL's
     else:
         estimator = classic_estimator(method, order)
 
-        def fit(idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
-            patches = extractor.patches(idx, dist)
+        def fit(neighbourhoods: torch.Tensor, idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
+            patches = neighbourhood_patches(neighbourhoods, torch.from_numpy(idx), torch.from_numpy(dist))
             return to_world(estimator(patches.points).normal, patches.rotation)
 
     normals, spanning_no_plane = torch.empty_like(cloud), 0
@@ -61,6 +61,7 @@ def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 1
     for start in range(0, len(points), CHUNK):
         query = extractor.spatial_order[start : start + CHUNK]
         idx, dist = extractor.neighbors(query, neighbors + 1)
-        normals[query] = fit(idx, dist).to(normals.dtype)
-        spanning_no_plane += int(degenerate(cloud[idx]).sum())
+        neighbourhoods = cloud[idx]  # (C, k + 1, 3), gathered once for the fit and the degeneracy count
+        normals[query] = fit(neighbourhoods, idx, dist).to(normals.dtype)
+        spanning_no_plane += int(degenerate(neighbourhoods).sum())
     return CloudNormals(normals.numpy(), spanning_no_plane)

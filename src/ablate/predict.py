@@ -99,17 +99,18 @@ def _worker_start() -> None:
 def _predict_chunk(start: int) -> tuple[np.ndarray, np.ndarray, int]:
     """(query indices (C,), their normals (C, 3) float32 in the cloud's frame, how many of their
     neighbourhoods span no plane) of the chunk at ``start``."""
-    from ablate.data.patches import to_world
+    from ablate.data.patches import neighbourhood_patches, to_world
     from ablate.geometry.pca import degenerate
 
     extractor, module, r, chunk, precision = _CHUNK_WORK
     query = extractor.spatial_order[start:start + chunk]
     idx, dist = extractor.neighbors(query, r)
-    patches = extractor.patches(idx, dist)
+    neighbourhoods = torch.from_numpy(extractor.points)[idx]  # gathered once for the patches and the degeneracy count
+    patches = neighbourhood_patches(neighbourhoods, torch.from_numpy(idx), torch.from_numpy(dist))
     with torch.inference_mode():
         with networks_in(precision):  # autocast is per thread: entered where the chunk runs; the frame back in float32
             out = module.estimator(patches.points, fitted_only=True)
-        spanning_no_plane = int(degenerate(torch.from_numpy(extractor.points)[idx]).sum())
+        spanning_no_plane = int(degenerate(neighbourhoods).sum())
         return query, to_world(out.normal.float(), patches.rotation).numpy(), spanning_no_plane
 
 

@@ -83,10 +83,7 @@ class PatchExtractor:
 
     def extract(self, query_idx: np.ndarray, r: int) -> Patches:
         """Patches of the ``r`` nearest neighbours of the points ``query_idx`` (Q,)."""
-        return self.patches(*self.neighbors(query_idx, r))
-
-    def patches(self, idx: np.ndarray, dist: np.ndarray) -> Patches:
-        """Patches from neighbour lists as ``neighbors`` returns them: idx, dist (Q, r)."""
+        idx, dist = self.neighbors(query_idx, r)
         return make_patches(torch.from_numpy(self.points), torch.from_numpy(idx), torch.from_numpy(dist))
 
     def _knn(self, query_idx: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
