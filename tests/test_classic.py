@@ -50,6 +50,24 @@ def test_pca_shortcut_equals_the_experiment_path():
     assert unoriented_degrees(estimate_normals(cloud, "pca", neighbors=18).normals, expected).max() < 1e-3
 
 
+@pytest.mark.parametrize("order", [1, 2, 3, 4])
+def test_jet_shortcut_equals_the_experiment_path_in_every_bit(order):
+    # estimate_normals calls the classic estimator's fit_jet without its per-point normals.
+    cloud = np.random.default_rng(7).normal(size=(3000, 3)) * [1.0, 0.5, 0.1]
+    patches = PatchExtractor(cloud).extract(np.arange(len(cloud)), 19)
+    with torch.no_grad():
+        expected = to_world(classic_estimator("jet", order)(patches.points).normal, patches.rotation).numpy()
+    np.testing.assert_array_equal(estimate_normals(cloud, "jet", neighbors=18, order=order).normals, expected)
+
+
+def test_an_unknown_method_or_order_is_refused():
+    cloud = np.random.default_rng(8).normal(size=(100, 3))
+    with pytest.raises(ValueError, match="classic method must be 'pca' or 'jet', got 'svd'"):
+        estimate_normals(cloud, "svd")
+    with pytest.raises(ValueError, match="jet order must be 1, 2, 3 or 4, got 5"):
+        estimate_normals(cloud, "jet", order=5)
+
+
 @pytest.fixture(scope="module")
 def cgal_cloud():
     ps3 = pytest.importorskip("CGAL.CGAL_Point_set_3", reason="the `cgal` package is not installed")

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from ablate.data.patches import PatchExtractor, neighbourhood_patches, to_world
+from ablate.geometry.jet import check_order, fit_jet
 from ablate.geometry.pca import CHUNK, degenerate, pca_normals
 from ablate.model.estimator import NormalEstimator
 from ablate.model.fit import JetFitter, PCAFitter
@@ -17,12 +18,17 @@ from ablate.model.update import NoUpdate
 from ablate.model.weighting import UniformWeighting
 
 
+def check_method(method: str) -> str:
+    """``method`` if it is a classic method ('pca' or 'jet'), else ValueError."""
+    if method not in ("pca", "jet"):
+        raise ValueError(f"classic method must be 'pca' or 'jet', got {method!r}")
+    return method
+
+
 def classic_estimator(method: str, order: int = 2) -> NormalEstimator:
     """The estimator of the classic experiments: no backbone, uniform weights, PCA or n-jet fit."""
-    fits = {"pca": PCAFitter, "jet": lambda: JetFitter(order)}
-    if method not in fits:
-        raise ValueError(f"classic method must be 'pca' or 'jet', got {method!r}")
-    return NormalEstimator(None, UniformWeighting(), NoSelection(), NoUpdate(), fits[method]())
+    fit = PCAFitter() if check_method(method) == "pca" else JetFitter(order)
+    return NormalEstimator(None, UniformWeighting(), NoSelection(), NoUpdate(), fit)
 
 
 class CloudNormals(NamedTuple):
@@ -39,22 +45,25 @@ def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 1
     """The :class:`CloudNormals` of a cloud (N, 3).
 
     Each point's patch is the point and its `neighbors` nearest neighbours (CGAL's k), as in
-    CGAL's jet_estimate_normals / pca_estimate_normals. The jet is fitted by the classic
-    experiments' estimator in the patch's PCA frame, with the point at the origin. PCA needs no
-    frame (the plane of a patch does not depend on it), so it is fitted to the neighbourhood as
-    it lies: the normal of the experiments' PCA estimator, without computing the frame first.
+    CGAL's jet_estimate_normals / pca_estimate_normals. The jet is the classic experiments'
+    estimator's (uniform weights, no selection, no update), fitted in the patch's PCA frame with
+    the point at the origin; called as its fit_jet, without the per-point normals only a loss
+    uses: the same normals in every bit (tests/test_classic.py), 0.1 s sooner per 100k points.
+    PCA needs no frame (the plane of a patch does not depend on it), so it is fitted to the
+    neighbourhood as it lies: the normal of the experiments' PCA estimator, without computing
+    the frame first.
     """
     extractor = PatchExtractor(points)
     cloud = torch.from_numpy(extractor.points)
-    if method == "pca":
+    if check_method(method) == "pca":
         def fit(neighbourhoods: torch.Tensor, idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
             return pca_normals(neighbourhoods)  # about the patch mean, as CGAL's
     else:
-        estimator = classic_estimator(method, order)
+        order = check_order(order)
 
         def fit(neighbourhoods: torch.Tensor, idx: np.ndarray, dist: np.ndarray) -> torch.Tensor:
             patches = neighbourhood_patches(neighbourhoods, torch.from_numpy(idx), torch.from_numpy(dist))
-            return to_world(estimator(patches.points).normal, patches.rotation)
+            return to_world(fit_jet(patches.points, None, order, point_normals=False).normal, patches.rotation)
 
     normals, spanning_no_plane = torch.empty_like(cloud), 0
     # Spatially consecutive points: their neighbourhoods overlap, so k-NN and gathers hit cache.

@@ -138,3 +138,21 @@ def test_collinear_normal_is_orthogonal_to_line():
     frame = pca_frame(line)
     assert (frame[0, :, 0] @ direction).abs() > 1 - 1e-12
     assert (frame[0, :, 2] @ direction).abs() < 1e-12
+
+
+def test_degenerate_is_the_eigenvalue_rule_on_every_patch():
+    # The bound that spares most patches eigh must give eigh's answer, planes to lines to points,
+    # including the patches whose second eigenvalue sits at the threshold.
+    g = torch.Generator().manual_seed(9)
+    batch, n = 2000, 19
+    t = torch.randn(batch, n, 1, generator=g, dtype=DT)
+    line = t * torch.randn(batch, 1, 3, generator=g, dtype=DT) + 1e3 * torch.randn(batch, 1, 3, generator=g, dtype=DT)
+    cases = [torch.randn(batch, n, 3, generator=g, dtype=DT), line, torch.full((batch, n, 3), 5.0, dtype=DT)]
+    cases += [line + noise * torch.randn(batch, n, 3, generator=g, dtype=DT) for noise in (1e-3, 1e-5, 1e-6, 1e-7)]
+    counts = []
+    for points in cases:
+        values = torch.linalg.eigvalsh(weighted_covariance(points))
+        expected = values[:, 1] <= pca.DEGENERATE_RATIO * values[:, 2]
+        assert torch.equal(pca.degenerate(points), expected)
+        counts.append(int(expected.sum()))
+    assert counts[:3] == [0, batch, batch] and 0 < counts[-2] < batch  # 1e-6: both answers present

@@ -108,6 +108,16 @@ def _expected(err: Exception) -> bool:
     return isinstance(err, (ValueError, OSError)) or (folder is not None and isinstance(err, folder.RunFolderError))
 
 
+def single_run_hydra() -> None:
+    """Hydra composes a command's config twice: once only to read ``hydra.mode`` (its
+    ``Hydra.get_mode``, which gives None when the config leaves the mode unset), and once to run.
+    predict, evaluate and build never set the mode, so the first composition is skipped: 0.1 s
+    of every start-up (measured, bench/bench_startup.py), and the same run or sweep (-m)."""
+    from hydra._internal.hydra import Hydra
+
+    Hydra.get_mode = lambda self, config_name, overrides: None
+
+
 def quote_non_ascii(args: list[str]) -> list[str]:
     """``key=value`` overrides whose value holds non-ASCII letters, quoted for Hydra's override
     grammar (which reads only ASCII unquoted): ``input=données.ply`` -> ``input='données.ply'``."""

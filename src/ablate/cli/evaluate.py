@@ -8,7 +8,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from ablate.cli import guarded
+from ablate.cli import guarded, single_run_hydra
 from ablate.config import CONF_DIR
 
 CONFIG = "evaluate"  # conf/evaluate.yaml
@@ -26,5 +26,6 @@ def task(cfg: DictConfig) -> None:
 
 
 def main(argv: list[str]) -> int:
+    single_run_hydra()
     task()
     return 0

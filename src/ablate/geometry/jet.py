@@ -75,12 +75,13 @@ class JetFit:
 
     coefficients: (B, N_n) in the input (unscaled) coordinates, ordered 1, x, y, x², xy, y², ...
     normal: (B, 3) unit normal at the patch centre (x = y = 0), (-beta_x, -beta_y, 1)/||.||.
-    point_normals: (B, N, 3) unit normals of the jet at each input point's (x_j, y_j).
+    point_normals: (B, N, 3) unit normals of the jet at each input point's (x_j, y_j), or None
+        when fit_jet was asked not to compute them.
     """
 
     coefficients: torch.Tensor
     normal: torch.Tensor
-    point_normals: torch.Tensor
+    point_normals: torch.Tensor | None
 
 
 def fit_weights(weights: torch.Tensor | None, like: torch.Tensor, n_coef: int,
@@ -97,13 +98,16 @@ def fit_weights(weights: torch.Tensor | None, like: torch.Tensor, n_coef: int,
 
 
 def fit_jet(points: torch.Tensor, weights: torch.Tensor | None, order: int,
-            fallback_count: int = FALLBACK_COUNT, fallback_weight: float = FALLBACK_WEIGHT) -> JetFit:
+            fallback_count: int = FALLBACK_COUNT, fallback_weight: float = FALLBACK_WEIGHT,
+            point_normals: bool = True) -> JetFit:
     """Weighted least-squares n-jet of each patch, differentiable w.r.t. points and weights.
 
     points: (B, N, 3) in the patch's local frame, query at the origin (z = f(x, y)).
     weights: (B, N) non-negative, or None for uniform.
     order: jet order n in 1..4.
     fallback_count, fallback_weight: the uniform-weight fallback (module docstring).
+    point_normals: False leaves JetFit.point_normals None (a quarter of the fit's time, which
+        only a loss on neighbour normals uses); every other field is the same in every bit.
     Returns a :class:`JetFit`; see the module docstring for preconditioning, fallback and ridge.
     """
     n_coef = num_coefficients(order)
@@ -118,8 +122,8 @@ def fit_jet(points: torch.Tensor, weights: torch.Tensor | None, order: int,
     xp, yp = _powers(xs, order), _powers(ys, order)
     m = torch.stack([xp[a] * yp[b] for a, b in exps], -1)  # (B, N, N_n)
 
-    w = fit_weights(weights, x, n_coef, fallback_count, fallback_weight)
-    mw = m * w.unsqueeze(-1)
+    # Uniform weights multiply by 1, which changes no bit: skipped.
+    mw = m if weights is None else m * fit_weights(weights, x, n_coef, fallback_count, fallback_weight).unsqueeze(-1)
     lhs = mw.transpose(-1, -2) @ m  # (B, N_n, N_n)
     rhs = mw.transpose(-1, -2) @ z.unsqueeze(-1)  # (B, N_n, 1)
     trace = lhs.diagonal(dim1=-2, dim2=-1).sum(-1)
@@ -127,17 +131,18 @@ def fit_jet(points: torch.Tensor, weights: torch.Tensor | None, order: int,
     eye = torch.eye(n_coef, dtype=lhs.dtype, device=lhs.device)
     beta_s = torch.linalg.solve(lhs + ridge * eye, rhs).squeeze(-1)  # scaled coords, (B, N_n)
 
+    degree = torch.tensor([a + b for a, b in exps], dtype=p.dtype, device=p.device)
+    coefficients = beta_s / h[:, None] ** degree
+    normal = _height_normal(coefficients[:, 1:3])
+    dtype = points.dtype
+    if not point_normals:
+        return JetFit(coefficients.to(dtype), normal.to(dtype), None)
     # Gradient of the jet at each point, in scaled coords: d/dx' of x'^a y'^b = a x'^(a-1) y'^b.
     fx = sum(beta_s[:, i : i + 1] * a * xp[a - 1] * yp[b] for i, (a, b) in enumerate(exps) if a)
     fy = sum(beta_s[:, i : i + 1] * b * xp[a] * yp[b - 1] for i, (a, b) in enumerate(exps) if b)
     # Back to input coords: f(x, y) = g(x/h, y/h) so grad f = grad g / h.
     grad = torch.stack([fx, fy], -1) / h[:, None, None]  # (B, N, 2)
-    point_normals = _height_normal(grad)
-    degree = torch.tensor([a + b for a, b in exps], dtype=p.dtype, device=p.device)
-    coefficients = beta_s / h[:, None] ** degree
-    normal = _height_normal(coefficients[:, 1:3])
-    dtype = points.dtype
-    return JetFit(coefficients.to(dtype), normal.to(dtype), point_normals.to(dtype))
+    return JetFit(coefficients.to(dtype), normal.to(dtype), _height_normal(grad).to(dtype))
 
 
 def _height_normal(grad: torch.Tensor) -> torch.Tensor:

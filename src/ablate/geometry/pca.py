@@ -195,6 +195,7 @@ def _eigh_frame(cov: torch.Tensor) -> torch.Tensor:
 
 # A patch whose second-largest variance is below this share of its largest spans no plane.
 DEGENERATE_RATIO = 1e-12
+_CLEARED = 1e3 * DEGENERATE_RATIO
 
 
 def degenerate(points: torch.Tensor) -> torch.Tensor:
@@ -202,9 +203,24 @@ def degenerate(points: torch.Tensor) -> torch.Tensor:
 
     points: (B, N, 3). Returns (B,) bool: the covariance's second eigenvalue is at most
     ``DEGENERATE_RATIO`` times its largest (both 0 for coincident points).
+
+    Batched LAPACK eigh costs more than everything else here, so it runs only on the patches a
+    bound cannot clear: for eigenvalues l1 <= l2 <= l3, the sum of the 2x2 principal minors
+    M2 = l1 l2 + l1 l3 + l2 l3 is at most 3 l2 l3 and the trace at least l3, so
+    l2 / l3 >= M2 / (3 trace^2). Where that bound exceeds _CLEARED (1e3 times the ratio, far
+    above M2's rounding, ~1e-16 trace^2) the patch spans a plane; the answer is the same as
+    eigh's on every patch.
     """
-    values = torch.linalg.eigvalsh(weighted_covariance(points))  # ascending, float64
-    return values[:, 1] <= DEGENERATE_RATIO * values[:, 2]
+    cov = weighted_covariance(points)  # float64
+    a, b, c, d, e, f = _components(cov)
+    trace = a + d + f
+    minors = (a * d - b * b) + (a * f - c * c) + (d * f - e * e)
+    unsure = (minors <= _CLEARED * 3 * trace * trace).nonzero().squeeze(1)
+    out = torch.zeros(len(cov), dtype=torch.bool, device=cov.device)
+    if len(unsure):
+        values = torch.linalg.eigvalsh(cov[unsure])  # ascending
+        out[unsure] = values[:, 1] <= DEGENERATE_RATIO * values[:, 2]
+    return out
 
 
 def pca_frame(points: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
