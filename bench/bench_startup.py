@@ -10,6 +10,8 @@ output=TMP.normals`` (18 neighbours, order 2) on the 100,000-point armadillo, an
 and the median of --repeats runs of each; for predict also the share spent before its
 computation (Python, imports, composing the config), from the seconds the command itself reports.
 Targets (issue 23, a quiet 2-core machine): ``ablate --help`` under 2 s, the predict under 3 s.
+Last, torch's import alone in a fresh process, the part of every start-up that depends on the
+machine's state more than on ablate.
 
 The cloud: --cloud, else ../shared/data/pcpnet/armadillo100k.xyz (PCPNet's), else the mesh
 benchmark's armadillo.xyz under .cache/benchmarks/meshes, else 100,000 points sampled from
@@ -97,6 +99,16 @@ def main() -> None:
         before = [seconds - inside for (seconds, _, _), inside in zip(timed, computed)]
         print(f"  of which reading the cloud, the normals and writing them: median {statistics.median(computed):.2f} s; "
               f"start-up before it (Python, imports, config): median {statistics.median(before):.2f} s")
+        torch_alone = [torch_import_seconds() for _ in range(args.repeats)]
+        print(f"  for scale, torch's import alone in a fresh process: best {min(torch_alone):.2f} s, "
+              f"median {statistics.median(torch_alone):.2f} s (it varies with the machine's state; ablate cannot shorten it)")
+
+
+def torch_import_seconds() -> float:
+    """Seconds ``import torch`` takes in a fresh interpreter, timed inside it."""
+    code = "import time; t = time.perf_counter(); import torch; print(time.perf_counter() - t)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(done.stdout)
 
 
 if __name__ == "__main__":

@@ -2,12 +2,26 @@
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 from pathlib import Path
 
-import pytest
+# The tests run torch in their own processes as well as through the CLI, which sets this
+# (ablate.cli.prepare_process): OpenMP workers that sleep rather than spin while waiting. With
+# pytest's two workers on two cores, spinning ones steal the cores from each other (measured:
+# tests/test_experiment.py and tests/test_faults.py together 266 s, 139 s with this). It must
+# be set before torch loads OpenMP, so before any test module imports torch.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from support import build_procedural
+import pytest  # noqa: E402
+
+from support import build_procedural  # noqa: E402
+
+if "torch" in sys.modules:  # a pytest plugin loaded it first: this process spins, its children do not
+    import warnings
+
+    warnings.warn("torch was imported before tests/conftest.py set OMP_WAIT_POLICY=PASSIVE: the suite runs slower")
 
 
 @pytest.fixture(scope="session")
