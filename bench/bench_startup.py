@@ -3,7 +3,7 @@ fresh process, timed end to end (wall clock, from the start of the process to it
 
 Run from the repository root on a quiet machine:
 
-    python bench/bench_startup.py [--cloud FILE] [--repeats 5]
+    python bench/bench_startup.py [--cloud FILE] [--repeats 5] [--against OTHER_CHECKOUT]
 
 Times ``ablate --help``, ``ablate predict --help`` and ``ablate predict method=jet input=CLOUD
 output=TMP.normals`` (18 neighbours, order 2) on the 100,000-point armadillo, and prints the best
@@ -21,6 +21,7 @@ benchmark's armadillo.xyz under .cache/benchmarks/meshes, else 100,000 points sa
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import resource
 import statistics
@@ -60,11 +61,13 @@ def cpu_seconds() -> float:
     return used.ru_utime + used.ru_stime
 
 
-def run(args: list[str]) -> tuple[float, float, str]:
+def run(args: list[str], checkout: Path | None = None) -> tuple[float, float, str]:
     """Wall-clock and CPU seconds of ``python -m ablate ARGS`` end to end, and its output; exits
-    if it fails."""
+    if it fails. With ``checkout``, that checkout's ablate runs, from its root."""
+    env = None if checkout is None else {**os.environ, "PYTHONPATH": str(checkout.resolve() / "src")}
     start, cpu = time.perf_counter(), cpu_seconds()
-    done = subprocess.run([sys.executable, "-m", "ablate", *args], capture_output=True, text=True, check=False)
+    done = subprocess.run([sys.executable, "-m", "ablate", *args], capture_output=True, text=True, check=False,
+                          env=env, cwd=checkout)
     seconds = time.perf_counter() - start
     if done.returncode != 0:
         sys.exit(f"ablate {' '.join(args)} failed ({done.returncode}):\n{done.stderr}")
@@ -85,14 +88,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cloud", type=Path, default=None, help="the cloud to predict (default: the 100k armadillo)")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--against", type=Path, default=None,
+                        help="another checkout (e.g. `git worktree add /tmp/before HEAD~1`): its predict and this "
+                             "one's alternate, and the paired difference is printed")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        cloud = armadillo(args.cloud, Path(tmp))
+        cloud = armadillo(args.cloud, Path(tmp)).resolve()  # absolute: --against runs from its own root
         print(f"{sys.executable}; cloud {cloud}")
         run(["predict", "--help"])  # untimed: the files into the page cache, as for a user's second command
         report("ablate --help", [run(["--help"]) for _ in range(args.repeats)], 2)
         report("ablate predict --help", [run(["predict", "--help"]) for _ in range(args.repeats)], 2)
         command = ["predict", "method=jet", "neighbors=18", "jet_order=2", f"input={cloud}", f"output={tmp}/normals.normals"]
+        if args.against is not None:
+            compare(command, args.against, args.repeats)
         timed = [run(command) for _ in range(args.repeats)]
         report(f"ablate {' '.join(command[:4])} (100k points)", timed, 3)
         computed = [float(COMPUTED.search(output).group(1)) for _, _, output in timed]
@@ -102,6 +110,16 @@ def main() -> None:
         torch_alone = [torch_import_seconds() for _ in range(args.repeats)]
         print(f"  for scale, torch's import alone in a fresh process: best {min(torch_alone):.2f} s, "
               f"median {statistics.median(torch_alone):.2f} s (it varies with the machine's state; ablate cannot shorten it)")
+
+
+def compare(command: list[str], checkout: Path, repeats: int) -> None:
+    """The predict of ``checkout`` and this one's, alternated ``repeats`` times so that both meet
+    the machine's same moments: each one's median and the median of the paired differences."""
+    pairs = [(run(command, checkout)[0], run(command)[0]) for _ in range(repeats)]
+    other, this = zip(*pairs)
+    print(f"predict of {checkout}: median {statistics.median(other):.2f} s; this checkout's, alternated with it: "
+          f"median {statistics.median(this):.2f} s; paired difference (that - this): median "
+          f"{statistics.median(a - b for a, b in pairs):+.2f} s, mean {statistics.mean(a - b for a, b in pairs):+.2f} s")
 
 
 def torch_import_seconds() -> float:
