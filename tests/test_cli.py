@@ -115,6 +115,34 @@ def test_help_and_classic_predict_import_no_more_than_they_need(tmp_path):
     assert listing.stdout.splitlines()[-1] == "[]", listing.stderr
 
 
+@pytest.mark.parametrize("command", ["predict", "evaluate", "build"])
+def test_a_command_composed_once_leaves_the_mode_unset_and_hydra_as_it_was(command, tmp_path, monkeypatch):
+    # ablate.cli.composed_once skips Hydra's first composition, which only reads hydra.mode:
+    # right only while these configs leave the mode unset, and only inside the command.
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.hydra import Hydra
+
+    from ablate.cli import composed_once
+    from ablate.config import CONF_DIR
+    from ablate.resolvers import register_resolvers
+
+    register_resolvers()
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        assert compose(command, return_hydra_config=True).hydra.mode is None
+    probe = Hydra.get_mode
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "argv", ["ablate", "--help"])
+    module = __import__(f"ablate.cli.{command}", fromlist=["main"])
+    with pytest.raises(SystemExit):  # Hydra's help page, after composing
+        module.main([])
+    assert Hydra.get_mode is probe
+    with pytest.raises(RuntimeError, match="inside"):
+        with composed_once():
+            assert Hydra.get_mode is not probe
+            raise RuntimeError("inside")
+    assert Hydra.get_mode is probe
+
+
 def test_data_folder_without_split_lists(tmp_path):
     empty = tmp_path / "pcpnet"
     empty.mkdir()

@@ -11,7 +11,8 @@ import importlib
 import os
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 # name -> (module under ablate.cli, one line for `ablate --help`)
 SUBCOMMANDS = {
@@ -108,14 +109,24 @@ def _expected(err: Exception) -> bool:
     return isinstance(err, (ValueError, OSError)) or (folder is not None and isinstance(err, folder.RunFolderError))
 
 
-def single_run_hydra() -> None:
-    """Hydra composes a command's config twice: once only to read ``hydra.mode`` (its
-    ``Hydra.get_mode``, which gives None when the config leaves the mode unset), and once to run.
-    predict, evaluate and build never set the mode, so the first composition is skipped: 0.1 s
-    of every start-up (measured, bench/bench_startup.py), and the same run or sweep (-m)."""
+@contextmanager
+def composed_once() -> Iterator[None]:
+    """Within it, Hydra composes a command's config once, not twice.
+
+    ``@hydra.main`` composes the config a first time only to read ``hydra.mode`` (``Hydra.get_mode``,
+    None when the config leaves it unset), then again to run. predict, evaluate and build never
+    set the mode (tests/test_cli.py checks their configs), so that first composition, about 0.1 s
+    of their start-up, is skipped; a run or a sweep (-m) is the same. Hydra's method is restored
+    on the way out, so training, whose table configs set the mode, is untouched in any process.
+    """
     from hydra._internal.hydra import Hydra
 
+    probe = Hydra.get_mode
     Hydra.get_mode = lambda self, config_name, overrides: None
+    try:
+        yield
+    finally:
+        Hydra.get_mode = probe
 
 
 def quote_non_ascii(args: list[str]) -> list[str]:

@@ -8,7 +8,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from ablate.cli import guarded, single_run_hydra
+from ablate.cli import composed_once, guarded
 from ablate.config import CONF_DIR
 
 CONFIG = "evaluate"  # conf/evaluate.yaml
@@ -26,6 +26,6 @@ def task(cfg: DictConfig) -> None:
 
 
 def main(argv: list[str]) -> int:
-    single_run_hydra()
-    task()
+    with composed_once():
+        task()
     return 0

@@ -11,7 +11,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.cli import guarded, single_run_hydra
+from ablate.cli import composed_once, guarded
 from ablate.config import CONF_DIR
 
 CONFIG = "predict"  # conf/predict.yaml
@@ -40,6 +40,6 @@ def task(cfg: DictConfig) -> None:
 
 
 def main(argv: list[str]) -> int:
-    single_run_hydra()
-    task()
+    with composed_once():
+        task()
     return 0
