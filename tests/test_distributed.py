@@ -118,16 +118,20 @@ from ablate.distributed import patient_rank_observer
 logging.basicConfig(level=logging.INFO, format="%(message)s")
 grace, busy, patient = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "patient"
 rank1 = subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"])  # a process of the run that dies
-with patient_rank_observer(grace) if patient else contextlib.nullcontext():
+with patient_rank_observer(grace) if patient else contextlib.nullcontext():  # around the fit, as in a run
     subprocess_script._launch_process_observer([rank1])  # what Lightning's launcher calls
-time.sleep(busy)  # this process outside any collective call (a slow step, a checkpoint being written)
-raise SystemExit(2)  # the fit failed by itself, as gloo's closed connection makes it
+    time.sleep(busy)  # this process outside any collective call (a slow step, a checkpoint being written)
+    logging.error("the fit failed by itself")  # as gloo's closed connection makes it
+time.sleep(7)  # the fit's error printed, the process not yet gone: the watcher's next poll says nothing more
+print("the last line", file=sys.stderr)
+raise SystemExit(2)
 """
 
 
 @pytest.mark.parametrize("patient, grace, busy, code", [
     (False, 30, 8, -9),  # Lightning's own: killed at its next poll (5 s), before the fit could fail by itself
     (True, 30, 8, 2),    # ablate's: the fit fails by itself within the grace and says why
+    (True, 30, 2, 2),    # the fit fails before the watcher's first poll: the watcher then says nothing
     (True, 1, 60, -9),   # still busy after the grace: killed, with a line that says why
 ])
 def test_a_dead_process_of_a_ddp_run_lets_this_one_fail_by_itself(patient, grace, busy, code):
@@ -136,3 +140,7 @@ def test_a_dead_process_of_a_ddp_run_lets_this_one_fail_by_itself(patient, grace
     assert done.returncode == code, done.stderr[-2000:]
     killed_line = "another process of this run ended (process 1 (pid"
     assert (killed_line in done.stderr) == (patient and code == -9), done.stderr[-2000:]
+    if code == 2:  # the fit's error is its last words: the watcher speaks before it (its 5 s poll) or not at all
+        lines = done.stderr.strip().splitlines()
+        assert lines[-2:] == ["the fit failed by itself", "the last line"], done.stderr[-2000:]
+        assert any("terminated with code 3" in line for line in lines) == (busy > 5), done.stderr[-2000:]

@@ -17,6 +17,7 @@ import logging
 import os
 import signal
 import subprocess
+import threading
 import time
 from collections.abc import Iterator
 
@@ -29,18 +30,43 @@ def _observer_class():
     from lightning.fabric.strategies.launchers.subprocess_script import _ChildProcessObserver
 
     class PatientObserver(_ChildProcessObserver):
+        """Lightning's observer with its termination replaced, and :meth:`close` to end it: once the
+        fit is over, it neither logs nor kills (the fit's own last line stays the last line)."""
+
         grace = GRACE_SECONDS
 
-        def _terminate_all(self) -> None:
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            self._lock = threading.Lock()  # a check-and-log of _run and close() never interleave
+            self._closed = self._failed = False
+
+        def close(self) -> None:
+            with self._lock:
+                self._closed = True
+
+        def _run(self) -> bool:
+            with self._lock:
+                return self._closed or super()._run()
+
+        def _terminate_all(self) -> None:  # called by Lightning's _run, under the lock: no waiting here
             for proc in self._child_processes:
                 proc.send_signal(signal.SIGKILL)  # a process that failed or stopped: the others cannot go on
-            time.sleep(self.grace)  # a daemon thread: it ends with this process if the fit fails first
-            dead = ", ".join(f"process {rank} (pid {proc.pid}) exit {proc.returncode}"
-                             for rank, proc in enumerate(self._child_processes, start=1) if proc.returncode)
-            log.error("another process of this run ended (%s) and this one did not stop within %.0f s; it is "
-                      "killed now; the same command resumes from the last checkpoint", dead, self.grace)
-            logging.shutdown()
-            os.kill(self._main_pid, signal.SIGKILL)
+            self._failed = True
+
+        def run(self) -> None:
+            super().run()  # Lightning's polling, until every process ended well or one failed
+            if not self._failed:
+                return
+            time.sleep(self.grace)  # the fit fails by itself at its next collective call, and closes this
+            with self._lock:
+                if self._closed:
+                    return
+                dead = ", ".join(f"process {rank} (pid {proc.pid}) exit {proc.returncode}"
+                                 for rank, proc in enumerate(self._child_processes, start=1) if proc.returncode)
+                log.error("another process of this run ended (%s) and this one did not stop within %.0f s; it is "
+                          "killed now; the same command resumes from the last checkpoint", dead, self.grace)
+                logging.shutdown()
+                os.kill(self._main_pid, signal.SIGKILL)
 
     return PatientObserver
 
@@ -48,18 +74,24 @@ def _observer_class():
 @contextlib.contextmanager
 def patient_rank_observer(grace: float = GRACE_SECONDS) -> Iterator[None]:
     """While open, processes Lightning starts for ddp are watched by :func:`_observer_class`'s
-    thread (``grace`` seconds before this process is killed) instead of Lightning's own."""
+    thread (``grace`` seconds before this process is killed) instead of Lightning's own; on the
+    way out the watching ends, so nothing it says can follow the fit's own last line."""
     from lightning.pytorch.strategies.launchers import subprocess_script
 
-    observer = _observer_class()
+    observer, started = _observer_class(), []
 
     def launch(child_processes: list[subprocess.Popen]) -> None:
         thread = observer(main_pid=os.getpid(), child_processes=child_processes)
         thread.grace = grace
         thread.start()
+        started.append(thread)
 
-    with _replaced(subprocess_script, "_launch_process_observer", launch):
-        yield
+    try:
+        with _replaced(subprocess_script, "_launch_process_observer", launch):
+            yield
+    finally:
+        for thread in started:
+            thread.close()
 
 
 @contextlib.contextmanager
