@@ -18,9 +18,12 @@ from ablate.model.update import NoUpdate
 from ablate.model.weighting import UniformWeighting
 
 
+CLASSIC_METHODS = ("pca", "jet")
+
+
 def check_method(method: str) -> str:
     """``method`` if it is a classic method ('pca' or 'jet'), else ValueError."""
-    if method not in ("pca", "jet"):
+    if method not in CLASSIC_METHODS:
         raise ValueError(f"classic method must be 'pca' or 'jet', got {method!r}")
     return method
 
@@ -48,7 +51,7 @@ def estimate_normals(points: np.ndarray, method: str = "jet", neighbors: int = 1
     CGAL's jet_estimate_normals / pca_estimate_normals. The jet is the classic experiments'
     estimator's (uniform weights, no selection, no update), fitted in the patch's PCA frame with
     the point at the origin; called as its fit_jet, without the per-point normals only a loss
-    uses: the same normals in every bit (tests/test_classic.py), 0.1 s sooner per 100k points.
+    uses: the same normals in every bit (tests/test_classic.py), about 0.1 s sooner per 100k points.
     PCA needs no frame (the plane of a patch does not depend on it), so it is fitted to the
     neighbourhood as it lies: the normal of the experiments' PCA estimator, without computing
     the frame first.

@@ -21,6 +21,8 @@ import threading
 import time
 from collections.abc import Iterator
 
+from ablate.replaced import replaced
+
 log = logging.getLogger(__name__)
 
 GRACE_SECONDS = 30.0
@@ -87,23 +89,8 @@ def patient_rank_observer(grace: float = GRACE_SECONDS) -> Iterator[None]:
         started.append(thread)
 
     try:
-        with _replaced(subprocess_script, "_launch_process_observer", launch):
+        with replaced(subprocess_script, "_launch_process_observer", launch):
             yield
     finally:
         for thread in started:
             thread.close()
-
-
-@contextlib.contextmanager
-def _replaced(owner, name: str, value) -> Iterator[None]:
-    """``owner.name`` is ``value`` while open. Lightning offers no setting for its observer; if a
-    release renames the function, the run keeps Lightning's own (and the test of this fails)."""
-    if not hasattr(owner, name):
-        yield
-        return
-    original = getattr(owner, name)
-    setattr(owner, name, value)
-    try:
-        yield
-    finally:
-        setattr(owner, name, original)

@@ -181,7 +181,7 @@ def _name_degenerate(path: str, bad: int, n_points: int, size: int) -> None:
 def _normals(cfg: DictConfig, points: np.ndarray, chunk: int, precision: str) -> tuple[CloudNormals, str, int]:
     """(the normals, what computed them, the points in each neighbourhood); ``precision`` is that
     of a trained run's networks (a classic method has none)."""
-    from ablate.classic import estimate_normals
+    from ablate.classic import CLASSIC_METHODS, estimate_normals
 
     if cfg.run is not None:
         from ablate.runs.trained import load_run
@@ -190,7 +190,7 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int, precision: str) ->
         return learned_normals(points, trained.module, trained.points_per_patch, chunk, precision=precision), (
             f"run {trained.run_dir} (identity {trained.identity})"
             + (", networks in bf16" if precision == "bf16" else "")), trained.points_per_patch
-    if cfg.method not in ("pca", "jet"):
+    if cfg.method not in CLASSIC_METHODS:
         raise ConfigError(f"method={cfg.method!r}: expected pca or jet")
     integer(cfg, "neighbors", 1)
     order = jet_order(cfg)

@@ -121,12 +121,10 @@ def composed_once() -> Iterator[None]:
     """
     from hydra._internal.hydra import Hydra
 
-    probe = Hydra.get_mode
-    Hydra.get_mode = lambda self, config_name, overrides: None
-    try:
+    from ablate.replaced import replaced
+
+    with replaced(Hydra, "get_mode", lambda self, config_name, overrides: None):
         yield
-    finally:
-        Hydra.get_mode = probe
 
 
 def quote_non_ascii(args: list[str]) -> list[str]:

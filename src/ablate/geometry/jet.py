@@ -84,13 +84,11 @@ class JetFit:
     point_normals: torch.Tensor | None
 
 
-def fit_weights(weights: torch.Tensor | None, like: torch.Tensor, n_coef: int,
+def fit_weights(weights: torch.Tensor, like: torch.Tensor, n_coef: int,
                 fallback_count: int = FALLBACK_COUNT, fallback_weight: float = FALLBACK_WEIGHT) -> torch.Tensor:
     """Non-negative float64 weights (B, N), uniform where the fallback rule (module docstring)
     applies. like: (B, N) float64, the shape and dtype of uniform weights."""
     ones = torch.ones_like(like)
-    if weights is None:
-        return ones
     w = weights.double().clamp_min(0)
     valid = (w > fallback_weight).sum(-1, keepdim=True)
     needed = max(min(fallback_count, w.shape[-1]), n_coef)
