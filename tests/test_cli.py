@@ -116,7 +116,7 @@ def test_help_and_classic_predict_import_no_more_than_they_need(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["predict", "evaluate", "build"])
-def test_a_command_composed_once_leaves_the_mode_unset_and_hydra_as_it_was(command, tmp_path, monkeypatch):
+def test_a_command_composed_once_leaves_the_mode_unset_and_hydra_as_it_was(command):
     # ablate.cli.composed_once skips Hydra's first composition, which only reads hydra.mode:
     # right only while these configs leave the mode unset, and only inside the command.
     from hydra import compose, initialize_config_dir
@@ -129,12 +129,11 @@ def test_a_command_composed_once_leaves_the_mode_unset_and_hydra_as_it_was(comma
     register_resolvers()
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         assert compose(command, return_hydra_config=True).hydra.mode is None
+    # (Not through the command's main in this process: Hydra's app reconfigures logging for the
+    # rest of the pytest worker, which broke later tests' log capture.)
     probe = Hydra.get_mode
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(sys, "argv", ["ablate", "--help"])
-    module = __import__(f"ablate.cli.{command}", fromlist=["main"])
-    with pytest.raises(SystemExit):  # Hydra's help page, after composing
-        module.main([])
+    with composed_once():
+        assert Hydra.get_mode is not probe
     assert Hydra.get_mode is probe
     with pytest.raises(RuntimeError, match="inside"):
         with composed_once():
