@@ -26,7 +26,11 @@ def test_tensorboard_and_csv_get_settings_and_final_metrics(tiny_data, tmp_path)
     # TensorBoard's HParams view: a session with the settings, and the final metrics as scalars.
     events = EventAccumulator(str(tmp_path / "tensorboard")).Reload()
     assert "_hparams_/session_start_info" in events.summary_metadata
-    assert events.Scalars("test/rmse")[-1].value == pytest.approx(summary.average["rmse"])
+    # Each metric once, at the last step, in whichever of the run's event files (Lightning closes the
+    # writer after fitting; the next write opens another file, and their names sort by a per-process
+    # counter as text, so a placeholder in the first file could read as the last value).
+    (final,) = events.Scalars("test/rmse")
+    assert final.value == pytest.approx(summary.average["rmse"]) and final.step > 0
     csv = pd.read_csv(tmp_path / "csv" / "metrics.csv")
     assert csv["test/rmse"].dropna().iloc[-1] == pytest.approx(summary.average["rmse"])
     assert yaml.safe_load((tmp_path / "csv" / "hparams.yaml").read_text())["choice/weighting"] == "deepfit"

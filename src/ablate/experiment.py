@@ -351,22 +351,16 @@ def _group(cfg: DictConfig, group: str, **kwargs) -> list:
     return built
 
 
-TEST_METRICS = [f"test/{m}" for m in ("rmse", "pgp5", "pgp10")]
+def _hyperparameters(summary: Summary) -> dict:
+    """The run's choices and settings as one flat dict of hyper-parameters."""
+    return {**{f"choice/{k}": v for k, v in selected_choices(summary.choices).items()},
+            **summary.settings, "seed": summary.seed}
 
 
 def log_settings(trainer: L.Trainer, summary: Summary) -> None:
-    """Give every logger the run's choices and settings as hyper-parameters (hparams.yaml).
-
-    TensorBoard also learns the names of the final test metrics, so that its HParams view
-    compares runs by them once :func:`log_final` logs their values.
-    """
-    params = {**{f"choice/{k}": v for k, v in selected_choices(summary.choices).items()},
-              **summary.settings, "seed": summary.seed}
+    """Give every logger the run's choices and settings as hyper-parameters (hparams.yaml)."""
     for logger in trainer.loggers:
-        if isinstance(logger, TensorBoardLogger):
-            logger.log_hyperparams(params, {name: float("nan") for name in TEST_METRICS})
-        else:
-            logger.log_hyperparams(params)
+        logger.log_hyperparams(_hyperparameters(summary))
 
 
 def split_tag(split: str) -> str:
@@ -381,6 +375,11 @@ def log_final(trainer: L.Trainer, summary: Summary) -> None:
     metrics = {f"test/{metric}": value for metric, value in summary.average.items()}
     metrics.update({f"test/{split_tag(split)}/rmse": v["rmse"] for split, v in summary.splits.items()})
     for logger in trainer.loggers:
-        logger.log_metrics(metrics, step=trainer.global_step)
+        if isinstance(logger, TensorBoardLogger):
+            # Its HParams view pairs the settings with these metrics in one record, written once they
+            # exist: a placeholder value at the start would stay in the run as a second value of each.
+            logger.log_hyperparams(_hyperparameters(summary), metrics, step=trainer.global_step)
+        else:
+            logger.log_metrics(metrics, step=trainer.global_step)
         logger.save()
         logger.finalize("success")
