@@ -6,6 +6,7 @@ import json
 import struct
 import subprocess
 import sys
+import time
 
 import pandas as pd
 import pytest
@@ -152,17 +153,31 @@ def test_runs_that_start_at_once_on_a_new_mlflow_store_both_log(tmp_path):
 
 
 def _wandb_records(run_dir) -> list:
-    """The records of the W&B offline run in ``run_dir`` (its run-ID.wandb file: W&B's LevelDB-style
-    log, 32 KiB blocks of chunks with a 7-byte header: CRC, length, type, of protobuf Records)."""
+    """The records of the finished W&B offline run in ``run_dir``: W&B's service writes the file
+    after ``wandb.finish()`` returns (read at once, 3 files in 32 were still empty), so this
+    waits, up to a minute, for the run's exit record, the last one written."""
+    (path,) = (run_dir / "wandb").glob("offline-run-*/run-*.wandb")
+    for _ in range(600):
+        records = _read_wandb_file(path)
+        if records and records[-1].WhichOneof("record_type") == "exit":
+            return records
+        time.sleep(0.1)
+    raise AssertionError(f"{path}: no exit record after a minute: {[r.WhichOneof('record_type') for r in records]}")
+
+
+def _read_wandb_file(path) -> list:
+    """The records in a run-ID.wandb file (W&B's LevelDB-style log, 32 KiB blocks of chunks with a
+    7-byte header: CRC, length, type, of protobuf Records); a record still being written is left out."""
     from wandb.proto.wandb_internal_pb2 import Record
 
-    (path,) = (run_dir / "wandb").glob("offline-run-*/run-*.wandb")
     data, pos, block, chunk, records = path.read_bytes(), 7, 32768, b"", []
     while pos + 7 <= len(data):
         if block - pos % block < 7:  # too little left of a block for a header: padding
             pos += block - pos % block
             continue
         _, length, kind = struct.unpack("<IHB", data[pos:pos + 7])
+        if pos + 7 + length > len(data):
+            break
         chunk, pos = chunk + data[pos + 7:pos + 7 + length], pos + 7 + length
         if kind in (1, 4):  # a whole record, or the last chunk of one
             record = Record()
