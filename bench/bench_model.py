@@ -2,6 +2,7 @@
 the machine's limit.
 
     python bench/bench_model.py [--threads 2] [--steps 5] [--variants-width 0.25]
+    python bench/bench_model.py --profile 1   # where DeepFit's time goes at width 1
 
 Beside patches/s each row gives the FLOPs per patch that torch's flop counter counts (the matrix
 products: mm, addmm, bmm, convolutions, forward and backward; not the elementwise work, the
@@ -24,6 +25,12 @@ Because the machine may be shared, the table also times ``DeepFitReference``, a
 plain transcription of DeepFit's layers (Conv1d on (B, C, N), BatchNorm, ReLU,
 max-pool, the head on the concatenation), in alternating rounds with ours, and
 keeps each one's fastest step: the ratio is the figure to trust.
+
+``--profile WIDTH`` instead runs torch.profiler over DeepFit's training and inference steps at that
+width: the ops with the most self time, and for each matrix-product shape its share of the time
+and its rate against the 2048 x 2048 float32 product measured in the same run; the last line says
+how far the step would get if every other op took no time (the ceiling without fusing them).
+torch's profiler backend prints two ``USDT: ... profiler_start/stop`` lines per profiled range.
 """
 
 from __future__ import annotations
@@ -252,9 +259,14 @@ def main() -> None:
     parser.add_argument("--widths", type=float, nargs="+", default=[1.0, 0.25])
     parser.add_argument("--variants-width", type=float, default=0.25,
                         help="width of the float32 / bf16 / compile table (0: skip it)")
+    parser.add_argument("--profile", type=float, metavar="WIDTH",
+                        help="profile DeepFit at this width instead of the tables")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
+    if args.profile:
+        profile(args)
+        return
     print(f"threads={args.threads} batch={args.batch} r={args.r} jet order={args.order} (patches/s; GFLOP per patch; "
           "share of the product rate)")
     models = {"DeepFit reference, width 1": (reference_estimator(args.order), False)}
@@ -284,6 +296,53 @@ def variants(args) -> None:
         models = {name: model for name, model in models.items() if not model[1]}
     count = flops(plain, args)
     table(f"DeepFit, width {args.variants_width:g}", models, dict.fromkeys(models, count), args)
+
+
+PRODUCTS = ("aten::mm", "aten::addmm", "aten::bmm")
+
+
+def product_flops(name: str, shapes: list[list[int]]) -> int:
+    """FLOPs of one call of a matrix product from its recorded input shapes (addmm's first input is
+    the added term): 2 m k n, times the batch for bmm."""
+    a, b = shapes[1:3] if name == "aten::addmm" else shapes[:2]
+    return 2 * b[-1] * torch.Size(a).numel()
+
+
+def profile(args) -> None:
+    """Print where DeepFit's training and inference steps spend their time at width ``args.profile``
+    (self CPU time per op; each matrix-product shape's share and rate), against the float32 product
+    rate measured here."""
+    from torch.profiler import ProfilerActivity
+    from torch.profiler import profile as profiled
+
+    rate = max(matmul_rate(torch.float32, args.steps) for _ in range(args.rounds))
+    est = estimator(args.profile, False, args.order, args.k)
+    print(f"DeepFit, width {args.profile:g}, threads={args.threads} batch={args.batch} r={args.r} jet order={args.order}; "
+          f"2048 x 2048 float32 product: {rate / 1e9:.3g} GFLOP/s")
+    for mode, step in zip(("training", "inference"), steps(est, args)):
+        for _ in range(args.warmup):
+            step()
+        with profiled(activities=[ProfilerActivity.CPU], record_shapes=True) as prof:
+            for _ in range(args.steps):
+                step()
+        ops = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)
+        total = sum(e.self_cpu_time_total for e in ops)  # microseconds, all steps
+        print(f"\n{mode}: {total / 1e3 / args.steps:.1f} ms of self time per step")
+        for e in ops[:8]:
+            print(f"  {e.key:<36}{e.self_cpu_time_total / total:>6.1%}")
+        print(f"  {'product shapes':<36}{'time':>6}{'GFLOP':>8}{'rate':>6}")
+        product_time = product_work = 0.0
+        shapes = [e for e in prof.key_averages(group_by_input_shape=True) if e.key in PRODUCTS and e.self_cpu_time_total]
+        for e in sorted(shapes, key=lambda e: -e.self_cpu_time_total):
+            work, seconds = product_flops(e.key, e.input_shapes) * e.count, e.self_cpu_time_total / 1e6
+            product_time, product_work = product_time + e.self_cpu_time_total, product_work + work
+            if e.self_cpu_time_total >= 0.01 * total:  # the shapes that matter; the rest in the sums
+                dims = " @ ".join("x".join(map(str, s)) for s in (e.input_shapes[1:3] if e.key == "aten::addmm" else e.input_shapes[:2]))
+                print(f"  {dims:<36}{e.self_cpu_time_total / total:>6.1%}{work / 1e9 / args.steps:>8.3f}{work / seconds / rate:>6.0%}")
+        reached = product_work / (total / 1e6) / rate
+        print(f"  products: {product_time / total:.0%} of the time at {product_work / (product_time / 1e6) / rate:.0%} of the "
+              f"product rate; the step reaches {reached:.0%} of it, {reached * total / product_time:.0%} with every other op "
+              "at no time")
 
 
 if __name__ == "__main__":
