@@ -152,6 +152,19 @@ def test_a_summary_of_schema_1_reads_and_an_unknown_schema_is_refused(tmp_path):
         runs.load_summary(tmp_path)
 
 
+def test_the_machine_record_names_the_cpu_model():
+    """Runs repeat in every bit only on their own kind of CPU, so the record says which it was."""
+    from ablate.runs.provenance import machine
+
+    cpuinfo = Path("/proc/cpuinfo")
+    names = [line.split(":", 1)[1].strip() for line in (cpuinfo.read_text() if cpuinfo.exists() else "").splitlines()
+             if line.startswith("model name")]
+    if not names:
+        pytest.skip("no model name in /proc/cpuinfo: it comes from platform.processor() here")
+    record = machine()
+    assert record["cpu"] == names[0] and record["cpus"] == os.cpu_count()
+
+
 def test_provenance_names_a_dirty_tree_by_the_digest_of_its_diff(tmp_path):
     """A clean tree records its commit; an edited one '+dirty', dirty=True and the SHA-256 of
     `git diff HEAD`, which a reviewer holding the diff can check; the package versions beside."""

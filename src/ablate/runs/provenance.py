@@ -59,11 +59,25 @@ def versions() -> dict[str, str | None]:
     return found
 
 
+def cpu_model() -> str | None:
+    """The CPU's model name (Linux's /proc/cpuinfo; else what platform knows, or None). Recorded
+    because CPUs of other kinds round float32 products differently (other kernels, other vector
+    widths): a run repeats its numbers in every bit on its own kind of CPU, not on another."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
 def machine() -> dict[str, Any]:
     import torch  # here, so that the report (which reads run folders) does not load torch
 
     return {
         "host": platform.node(),
+        "cpu": cpu_model(),
         "platform": platform.platform(),
         "python": platform.python_version(),
         "torch": torch.__version__,
