@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import sys
@@ -70,6 +71,11 @@ def task(cfg: DictConfig) -> float:
             # One failed job must not stop the sweep: it is recorded and reported.
             log.error("run %s failed: %s", run_dir, error)
             return float("nan")
+        finally:
+            # Lightning's trainer, module and datamodule refer to each other, so a finished job's
+            # data is freed only by Python's cycle collector, which counts objects, not bytes: left
+            # to itself it let a sweep of budget=smoke mesh runs grow by 1 GB a job.
+            gc.collect()
     else:
         summaries = []
         # Any error is one line: the run folder holds the traceback (error.txt).
