@@ -3,7 +3,7 @@
 name: meshes
 kind: meshes
 mesh_dir: ../shared/data/meshes
-root: ${oc.env:ABLATE_CACHE,.cache}/benchmarks/meshes
+root: ${cache_dir:}/benchmarks/meshes
 n_points: 100000
 n_eval: 5000
 seed: 3627473

@@ -1,7 +1,7 @@
 # Built-in benchmark: procedural shapes made in code (ablate/data/shapes.py), built on first use.
 name: procedural
 kind: procedural
-root: ${oc.env:ABLATE_CACHE,.cache}/benchmarks/procedural
+root: ${cache_dir:}/benchmarks/procedural
 n_points: 20000          # points per cloud (PCPNet: 100,000); small so a default run is quick
 n_eval: 1000             # evaluation indices per cloud (.pidx; PCPNet: 5,000)
 seed: 3627473            # the generator is reset to this before each cloud

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import os
+
 from omegaconf import DictConfig, OmegaConf
 
 from ablate.config import CONF_DIR, ConfigError
@@ -22,6 +24,15 @@ def register_resolvers() -> None:
     OmegaConf.register_new_resolver("run_id", _run_id, replace=True)
     # settings_of: a command's settings as its file writes them, comments included (conf/hydra/help/).
     OmegaConf.register_new_resolver("settings_of", settings_of, replace=True)
+    # cache_dir: where benchmarks are built (conf/data/): $ABLATE_CACHE, else .cache.
+    OmegaConf.register_new_resolver("cache_dir", cache_dir, replace=True)
+
+
+def cache_dir() -> str:
+    """``$ABLATE_CACHE``, or ``.cache`` when it is unset *or empty*: ``oc.env``'s default covers only
+    unset, so ``ABLATE_CACHE= ablate ...`` built the benchmarks under ``/benchmarks``, at the
+    filesystem's root."""
+    return os.environ.get("ABLATE_CACHE") or ".cache"
 
 
 def paper_k(r: int) -> int:

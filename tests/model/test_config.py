@@ -83,3 +83,17 @@ def test_compile_compiles_the_backbone_in_place_and_keeps_checkpoint_names():
     assert compiled.estimator.backbone._compiled_call_impl is not None
     assert plain.estimator.backbone._compiled_call_impl is None
     assert list(compiled.state_dict()) == list(plain.state_dict())
+
+
+@pytest.mark.parametrize("value, root", [(None, ".cache"), ("", ".cache"), ("/elsewhere", "/elsewhere")])
+def test_the_benchmarks_are_built_under_ablate_cache_or_dot_cache_when_it_is_unset_or_empty(monkeypatch, value, root):
+    # An empty ABLATE_CACHE is unset, as a shell user means it: not the filesystem's root.
+    from support import compose_run
+
+    if value is None:
+        monkeypatch.delenv("ABLATE_CACHE", raising=False)
+    else:
+        monkeypatch.setenv("ABLATE_CACHE", value)
+    for name in ("meshes", "procedural"):
+        cfg, _ = compose_run([f"data={name}"])
+        assert cfg.data.root == f"{root}/benchmarks/{name}"
