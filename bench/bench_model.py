@@ -301,10 +301,16 @@ def variants(args) -> None:
 PRODUCTS = ("aten::mm", "aten::addmm", "aten::bmm")
 
 
+def product_operands(name: str, shapes: list[list[int]]) -> list[list[int]]:
+    """The two multiplied operands' shapes among a product's recorded input shapes (addmm's first
+    input is the added term)."""
+    return shapes[1:3] if name == "aten::addmm" else shapes[:2]
+
+
 def product_flops(name: str, shapes: list[list[int]]) -> int:
-    """FLOPs of one call of a matrix product from its recorded input shapes (addmm's first input is
-    the added term): 2 m k n, times the batch for bmm."""
-    a, b = shapes[1:3] if name == "aten::addmm" else shapes[:2]
+    """FLOPs of one call of a matrix product from its recorded input shapes: 2 m k n, times the
+    batch for bmm."""
+    a, b = product_operands(name, shapes)
     return 2 * b[-1] * torch.Size(a).numel()
 
 
@@ -337,7 +343,7 @@ def profile(args) -> None:
             work, seconds = product_flops(e.key, e.input_shapes) * e.count, e.self_cpu_time_total / 1e6
             product_time, product_work = product_time + e.self_cpu_time_total, product_work + work
             if e.self_cpu_time_total >= 0.01 * total:  # the shapes that matter; the rest in the sums
-                dims = " @ ".join("x".join(map(str, s)) for s in (e.input_shapes[1:3] if e.key == "aten::addmm" else e.input_shapes[:2]))
+                dims = " @ ".join("x".join(map(str, s)) for s in product_operands(e.key, e.input_shapes))
                 print(f"  {dims:<36}{e.self_cpu_time_total / total:>6.1%}{work / 1e9 / args.steps:>8.3f}{work / seconds / rate:>6.0%}")
         reached = product_work / (total / 1e6) / rate
         print(f"  products: {product_time / total:.0%} of the time at {product_work / (product_time / 1e6) / rate:.0%} of the "
