@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -162,3 +163,25 @@ def test_cli(runs, tmp_path, capsys):
     assert "no run folders or results found in" in capsys.readouterr().err
     assert main(["--runs", str(tmp_path / "nope")]) == 2
     assert capsys.readouterr().err.strip() == f"error: {tmp_path / 'nope'} does not exist"
+
+
+def test_runs_from_two_places_make_one_report(tmp_path, capsys):
+    # Runs trained in two places (two --runs) give the tables one folder of all of them gives;
+    # a run folder at the same place under both is refused (the report names runs by that place).
+    one = write_runs_tree(tmp_path / "one")
+    split = write_runs_tree(tmp_path / "split")
+    elsewhere = tmp_path / "elsewhere" / "runs" / "meshes" / "cpu"
+    elsewhere.mkdir(parents=True)
+    shutil.move(split / "meshes" / "cpu" / "full", elsewhere / "full")
+    two = ["--table", "table1", "--table", "table3"]
+    assert main(["--runs", str(one), "--out", str(tmp_path / "a"), *two]) == 1  # its malformed run, as above
+    assert main(["--runs", str(split), "--runs", str(elsewhere.parents[1]), "--out", str(tmp_path / "b"), *two]) == 1
+    for name in ("table1.csv", "table3.csv", "table3_significance.csv"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()
+    assert f"run folders under {elsewhere.parents[1]} (2 complete runs," in (tmp_path / "b" / "README.md").read_text()
+    capsys.readouterr()
+    shutil.copytree(elsewhere / "full", split / "meshes" / "cpu" / "full")
+    assert main(["--runs", str(split), "--runs", str(elsewhere.parents[1]), "--out", str(tmp_path / "c"), *two]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: --runs: meshes/cpu/full/") and f"is under both {split} and {elsewhere.parents[1]}" in err
+    assert "\n" not in err

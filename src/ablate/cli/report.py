@@ -18,15 +18,16 @@ EXAMPLES = """examples:
   ablate report                                      every table from the run folders under runs/
   ablate report --runs runs --data meshes --budget cpu --table table3 --out /tmp/report
   ablate report --from-csv reports/results.csv --out /tmp/report   the tables again from a report's results
+  ablate report --runs runs --runs ../elsewhere/runs --out /tmp/report   runs trained in two places, as one
 """
 
 
 def parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ablate report", description=__doc__, epilog=EXAMPLES,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--runs", type=Path, default=None,
-                        help="folder holding the run folders, searched recursively (default: runs, "
-                             "unless --from-csv is given)")
+    parser.add_argument("--runs", type=Path, action="append", default=None,
+                        help="folder holding the run folders, searched recursively (repeatable: runs "
+                             "trained in several places; default: runs, unless --from-csv is given)")
     parser.add_argument("--from-csv", type=Path, default=None,
                         help="a results.csv written by an earlier report (with --runs: both)")
     parser.add_argument("--table", action="append", default=None,
@@ -49,13 +50,13 @@ def main(argv: list[str] | None = None) -> int:
     from ablate.report import build_report
 
     args = parser().parse_args(argv)
-    runs = args.runs if args.runs is not None or args.from_csv is not None else Path("runs")
+    runs = args.runs if args.runs is not None or args.from_csv is not None else [Path("runs")]
 
     def body() -> int:
         from ablate.cli.writable import unwritable
         from ablate.data.protected import protected_folder
 
-        for source in (runs, args.from_csv):
+        for source in (*(runs or ()), args.from_csv):
             if source is not None and not source.exists():
                 raise FileNotFoundError(f"{source} does not exist")
         blocked = unwritable(args.out)
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(str(exc)) from None
         print(report.summary())
         if not report.runs:
-            print(f"ablate report: no run folders or results found in {', '.join(str(x) for x in (runs, args.from_csv) if x)}; "
+            print(f"ablate report: no run folders or results found in {', '.join(str(x) for x in (*(runs or ()), args.from_csv) if x)}; "
                   "the tables are empty (is --runs the folder the sweeps wrote to?)", file=sys.stderr)
         if report.malformed:
             print(f"ablate report: {report.malformed} run(s) left out: their results failed the integrity "

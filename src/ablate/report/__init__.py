@@ -8,6 +8,7 @@ selectors), ``tables`` (cell numbers), ``render`` (Markdown / LaTeX / CSV files)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,18 +49,26 @@ class Report:
         return "\n".join(lines)
 
 
-def read_sources(runs_dir: Path | None, from_csv: Path | None) -> tuple[pd.DataFrame, pd.DataFrame, str]:
-    """(results, status, description) of run folders, a results.csv, or both (a run in both: its folder)."""
+def read_sources(runs_dirs: Sequence[Path], from_csv: Path | None) -> tuple[pd.DataFrame, pd.DataFrame, str]:
+    """(results, status, description) of run folders, a results.csv, or both (a run in both: its folder).
+
+    Several run roots (runs trained in different places) are read as one; a run folder at the same
+    place under two of them is refused, since the report names runs by that place."""
     frames, statuses, described = [], [], []
-    if runs_dir is not None:
+    where: dict[str, Path] = {}
+    for runs_dir in runs_dirs:
         results, status = load_runs(Path(runs_dir))
+        for run_dir in status["run_dir"]:
+            if run_dir in where:
+                raise ValueError(f"--runs: {run_dir} is under both {where[run_dir]} and {runs_dir}; give each "
+                                 "--runs a folder of its own runs, or report the two separately")
+            where[run_dir] = runs_dir
         frames.append(results), statuses.append(status)
         described.append(f"run folders under {runs_dir} ({_counted(results)})")
     if from_csv is not None:
         results, status = read_results_csv(Path(from_csv))
         if frames:
-            known = set(statuses[0]["run_dir"])
-            results, status = results[~results["run_dir"].isin(known)], status[~status["run_dir"].isin(known)]
+            results, status = results[~results["run_dir"].isin(where)], status[~status["run_dir"].isin(where)]
         frames.append(results), statuses.append(status)
         described.append(f"{from_csv} ({_counted(results)}; failed runs are not recorded in it)")
     status = pd.concat([s for s in statuses if len(s)], ignore_index=True) if any(len(s) for s in statuses) else statuses[0]
@@ -83,11 +92,12 @@ def _refuse_clashes(specs, overrides) -> None:
                                   f"table/{spec.name}.yaml; report that table without it")
 
 
-def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budget: str | None = None,
+def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | None = None, budget: str | None = None,
                  from_csv: Path | None = None, tables: list[str] | None = None,
                  config_dirs: list[Path] = (), overrides: list[str] = (), note: str | None = None) -> Report:
     """Read the runs (and/or a results.csv), build the tables and write all report files.
 
+    runs_dir: a folder of run folders, or several (read as one);
     tables: names of table files (default: all of conf/table/ and the config dirs' table/);
     config_dirs: added to Hydra's search path (a user's own tables and components);
     overrides: applied to every column's config (as they were to the sweep's command line);
@@ -95,7 +105,8 @@ def build_report(runs_dir: Path | None, out: Path, data: str | None = None, budg
     """
     if runs_dir is None and from_csv is None:
         runs_dir = Path("runs")
-    results, status, source = read_sources(runs_dir, from_csv)
+    runs_dirs = [runs_dir] if isinstance(runs_dir, (str, Path)) else list(runs_dir or ())
+    results, status, source = read_sources(runs_dirs, from_csv)
     data, budget, chosen = choose_benchmark(status, data, budget)
     results = filter_benchmark(results, data, budget)
     status = filter_benchmark(status, data, budget, keep_unknown=True)
