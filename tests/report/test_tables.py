@@ -185,3 +185,7 @@ def test_runs_from_two_places_make_one_report(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: --runs: meshes/cpu/full/") and f"is under both {split} and {elsewhere.parents[1]}" in err
     assert "\n" not in err
+    for nested in (split, split / "meshes"):  # the same folder twice, or one inside the other
+        assert main(["--runs", str(split), "--runs", str(nested), "--out", str(tmp_path / "d"), *two]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith(f"error: --runs {nested} is ") and "would be read twice" in err

@@ -55,6 +55,7 @@ def read_sources(runs_dirs: Sequence[Path], from_csv: Path | None) -> tuple[pd.D
     Several run roots (runs trained in different places) are read as one; a run folder at the same
     place under two of them is refused, since the report names runs by that place."""
     frames, statuses, described = [], [], []
+    _refuse_overlap(runs_dirs)
     where: dict[str, Path] = {}
     for runs_dir in runs_dirs:
         results, status = load_runs(Path(runs_dir))
@@ -73,6 +74,16 @@ def read_sources(runs_dirs: Sequence[Path], from_csv: Path | None) -> tuple[pd.D
         described.append(f"{from_csv} ({_counted(results)}; failed runs are not recorded in it)")
     status = pd.concat([s for s in statuses if len(s)], ignore_index=True) if any(len(s) for s in statuses) else statuses[0]
     return ordered([f for f in frames if len(f)]), status, " and ".join(described)
+
+
+def _refuse_overlap(runs_dirs: Sequence[Path]) -> None:
+    """Two --runs that are one folder, or one inside the other, would read the same runs twice."""
+    resolved = [Path(d).resolve() for d in runs_dirs]
+    for i, outer in enumerate(resolved):
+        for j, inner in enumerate(resolved):
+            if i != j and inner.is_relative_to(outer) and (inner != outer or i < j):
+                raise ValueError(f"--runs {runs_dirs[j]} is {'the same folder as' if inner == outer else 'inside'} "
+                                 f"--runs {runs_dirs[i]}: its runs would be read twice; give folders that do not overlap")
 
 
 def _counted(results: pd.DataFrame) -> str:
