@@ -8,6 +8,7 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from ablate.report import build_report
 from runfolders import write_runs_tree
@@ -108,20 +109,25 @@ def test_typed_paper_improvements_match_typed_averages():
 def test_significance(report):
     sig = _table(report, "table3").significance.set_index("column")
     both = sig.loc["256 +update+top-k"]
-    # Every one of the 12 shapes improves: exact two-sided p = 2 / 2**12.
-    assert both["shapes"] == 12
-    assert both["p_value"] == pytest.approx(2 / 2**12)
-    assert both["significant"] == "yes"
+    # Every one of the 12 shapes improves, so the test over shapes finds it consistent (exact
+    # two-sided p = 2 / 2**12), but the two training seeds (Averages 14 and 16 against 17 and 17)
+    # are all the seed-level test has: Welch's t = 2 on 1 degree of freedom, not significant.
+    assert both["clouds"] == 12 and both["meshes"] == 12
+    assert both["p_shapes"] == pytest.approx(2 / 2**12)
+    assert both["p_seed"] == pytest.approx(2 * stats.t.sf(2.0, 1))
+    assert both["significant"] == "no"
+    assert both["p_permutation"] == pytest.approx(2 / 6)  # 2 of the C(4, 2) relabellings reach |17 - 15|
+    assert both["ci_low"] < 0 < both["ci_high"] and both["ci_low"] + both["ci_high"] == pytest.approx(2 * 2.0)
     assert both["gain_deg"] == pytest.approx(2.0)
     assert both["seed_std"] == pytest.approx(math.sqrt(2))
     assert sig.loc["256 +update", "significant"] == "n/a"
     # A column with tested_against gets a row per column it is tested against, its baseline first.
     table1 = _table(report, "table1").significance
     lenssen = table1[table1["column"] == "Lenssen-style 256"]
-    assert list(lenssen["baseline"]) == ["DeepFit 256", "Ours 256"] and (lenssen["shapes"] == 0).all()
+    assert list(lenssen["baseline"]) == ["DeepFit 256", "Ours 256"] and (lenssen["clouds"] == 0).all()
     deepfit = table1.set_index("column").loc["DeepFit 256"]
-    assert deepfit["baseline"] == "Ours 256" and deepfit["shapes"] == 12
-    assert deepfit["gain_deg"] == pytest.approx(15.0 - 17.0) and deepfit["significant"] == "yes"
+    assert deepfit["baseline"] == "Ours 256" and deepfit["clouds"] == 12
+    assert deepfit["gain_deg"] == pytest.approx(15.0 - 17.0) and deepfit["significant"] == "no"
 
 
 def test_paired_test_too_few_shapes_and_noise():

@@ -16,7 +16,9 @@ from ablate.runs.atomic import atomic_write_text
 from ablate.runs import git_commit
 
 from .collect import SPLIT_LABELS
-from .tables import ALPHA, METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, PARTIAL, TableResult
+from ablate.core.statistics import ALPHA, POWER
+
+from .tables import METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, PARTIAL, TableResult
 from .texwidth import TABCOLSEP, TEXT_WIDTH, width
 
 # A column label's mark when a run its cells took cannot be traced to committed code: no commit
@@ -38,10 +40,19 @@ _LATEX_CHARS = {
 # Row labels wrap at spaces past half of it.
 _ROW_LABEL_WIDTH = TEXT_WIDTH / 2
 SIGNIFICANCE_NOTE = (
-    f"Paired two-sided Wilcoxon signed-rank test over test shapes on per-shape RMSE "
-    f"(averaged over seeds), each column against its baseline column; significant = "
-    f"p below {ALPHA}; n/a below {MIN_PAIRS} non-tied pairs. gain = baseline Average RMSE minus "
-    f"the column's (degrees); seed std = std of the Average over seeds (NaN with one seed)."
+    "Each column against its baseline on the Average RMSE, with the training run (seed) as the unit and the base "
+    "mesh as the cluster. gain = the baseline's Average minus the column's (degrees; positive: the column is "
+    "better); 95% interval (ci_low, ci_high): hierarchical bootstrap, each column's seeds then the base meshes "
+    "resampled over paired per-cloud differences, the seeds' spread corrected by sqrt(n/(n-1)), gain ± t times "
+    "its standard error with Satterthwaite's degrees of freedom for the seed and mesh parts (Davison & Hinkley "
+    "1997, sec. 3.8). p_seed: Welch's t on the per-seed Averages (against a classic column, one run, a one-sample "
+    f"t); significant = p_seed below {ALPHA} (n/a: a learned column has one seed). p_permutation: the exact "
+    "permutation test over seeds (it cannot go below 2/C(n_b+n_c, n_c): 0.33 at 2 + 2 seeds, 0.1 at 3 + 3). "
+    f"detectable_deg: the smallest gain p_seed detects at these seeds with power {POWER:g} (level {ALPHA}), from "
+    "the seed std of the Average pooled over the table's learned columns; seeds_for_0.1deg / 0.2deg: seeds per "
+    "column for that gain (inf: more than 100). p_shapes: the Wilcoxon signed-rank test over test clouds of the "
+    "seed-averaged RMSE (consistency over these shapes, not over training runs; n/a below "
+    f"{MIN_PAIRS} non-tied pairs)."
 )
 
 
@@ -244,15 +255,27 @@ def to_markdown(text: pd.DataFrame, bold: pd.DataFrame | None) -> str:
 
 
 def significance_text(frame: pd.DataFrame) -> pd.DataFrame:
-    """The significance frame with numbers formatted for display."""
+    """The significance frame as display text: one row per test, the CSV's numbers in fewer columns
+    (seeds "column v baseline", the gain with its interval, the seeds needed for 0.1° / 0.2°)."""
     def num(value: float, spec: str) -> str:
         return "n/a" if math.isnan(value) else format(value, spec)
 
-    shown = frame.set_index("column")
-    for column in ("gain_deg", "seed_std", "baseline_seed_std"):
-        shown[column] = shown[column].map(lambda v: num(v, ".2f"))
-    shown["p_value"] = shown["p_value"].map(lambda v: num(v, ".3g"))
-    return shown.astype(str)
+    def seeds(value: float) -> str:
+        return "n/a" if math.isnan(value) else (">100" if math.isinf(value) else f"{value:.0f}")
+
+    return pd.DataFrame({
+        "against": frame["baseline"].to_numpy(),
+        "seeds": [f"{a} v {b}" for a, b in zip(frame["seeds"], frame["baseline_seeds"])],
+        "gain (95% CI)": [f"{num(g, '.2f')} [{num(lo, '.2f')}, {num(hi, '.2f')}]"
+                          for g, lo, hi in zip(frame["gain_deg"], frame["ci_low"], frame["ci_high"])],
+        "p seed": frame["p_seed"].map(lambda v: num(v, ".2g")).to_numpy(),
+        "significant": frame["significant"].to_numpy(),
+        "p perm.": frame["p_permutation"].map(lambda v: num(v, ".2g")).to_numpy(),
+        "detectable": frame["detectable_deg"].map(lambda v: num(v, ".2f")).to_numpy(),
+        "seeds for 0.1 / 0.2": [f"{seeds(a)} / {seeds(b)}" for a, b in zip(frame["seeds_for_0.1deg"],
+                                                                           frame["seeds_for_0.2deg"])],
+        "p shapes": frame["p_shapes"].map(lambda v: num(v, ".2g")).to_numpy(),
+    }, index=pd.Index(frame["column"].to_numpy(), name="column"))
 
 
 def _list(lines: list[str], empty: str) -> str:

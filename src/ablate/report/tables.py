@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import wilcoxon
 
+from ablate.core.statistics import ALPHA, Comparison, base_mesh, compare, pooled_seed_std, seeds_needed
 from ablate.runs.identity import ADDED_LATER
 
 from .collect import METRICS, SPLITS, canonical
@@ -26,7 +27,6 @@ PAPER_PREFIX = "paper: "
 MISSING = "—"
 NOT_APPLICABLE = "–"
 DECIMALS = 2
-ALPHA = 0.05
 # An exact two-sided signed-rank test on fewer than 6 pairs cannot reach p < 0.05 (its
 # smallest p with 5 pairs is 0.0625), so below that the test says nothing: report n/a.
 MIN_PAIRS = 6
@@ -36,8 +36,11 @@ METRIC_TITLES = {"rmse": "RMSE (degrees)", "pgp5": "PGP5 (%)", "pgp10": "PGP10 (
 # PGP is stored as a fraction; the tables show percent.
 METRIC_SCALE = {"rmse": 1.0, "pgp5": 100.0, "pgp10": 100.0}
 USED_COLUMNS = ["column", "run_dir", "seed", "git_commit"]
-SIGNIFICANCE_COLUMNS = ["column", "baseline", "shapes", "gain_deg", "seed_std",
-                        "baseline_seed_std", "seeds", "baseline_seeds", "p_value", "significant"]
+# The gains (degrees) whose seeds-needed the significance rows give.
+NEEDED_FOR = (0.1, 0.2)
+SIGNIFICANCE_COLUMNS = ["column", "baseline", "seeds", "baseline_seeds", "gain_deg", "ci_low", "ci_high", "seed_std",
+                        "baseline_seed_std", "p_seed", "p_permutation", "significant", "detectable_deg",
+                        *(f"seeds_for_{gain}deg" for gain in NEEDED_FOR), "clouds", "meshes", "p_shapes"]
 
 
 @dataclass
@@ -247,7 +250,9 @@ def build_metric(spec: TableSpec, column_rows: dict[str, pd.DataFrame], metric: 
 
 
 def paired_test(base: pd.Series, other: pd.Series) -> tuple[int, float]:
-    """(pairs, p) of a two-sided Wilcoxon signed-rank test; p is NaN with too few pairs."""
+    """(pairs, p) of a two-sided Wilcoxon signed-rank test over paired shapes, NaN with too few
+    pairs: whether a difference is consistent over these shapes, not whether it would hold for
+    another training run (ablate.core.statistics)."""
     pairs = pd.concat([base, other], axis=1, join="inner").dropna()
     differences = pairs.iloc[:, 0] - pairs.iloc[:, 1]
     if np.count_nonzero(differences) < MIN_PAIRS:
@@ -255,27 +260,64 @@ def paired_test(base: pd.Series, other: pd.Series) -> tuple[int, float]:
     return len(pairs), float(wilcoxon(pairs.iloc[:, 0], pairs.iloc[:, 1]).pvalue)
 
 
-def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame]) -> pd.DataFrame:
-    """Each column against its baseline and its ``tested_against`` columns, a row each: RMSE gain,
-    seed spread and Wilcoxon p.
+def _clouds(rows: pd.DataFrame, metric: str, splits: tuple[str, ...]) -> pd.DataFrame:
+    """seeds x clouds (split, shape) of one column's per-shape metric, in the table's splits."""
+    # A classic column's one run has no seed (NaN), which a pivot would drop.
+    rows = rows[rows["split"].isin(splits)].assign(seed=rows["seed"].fillna(-1))
+    return rows.pivot_table(index="seed", columns=["split", "shape"], values=metric, dropna=False,
+                            aggfunc="mean").astype(float) * METRIC_SCALE[metric]
 
-    The test pairs test shapes (split, shape) on their RMSE averaged over seeds; the seed
-    std of both Averages sits beside it so a reader can see whether a gain exceeds seed noise.
+
+def compare_columns(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool],
+                    column: str, other: str, metric: str, pooled_std: float) -> tuple[Comparison, int, int, float]:
+    """(comparison, clouds, meshes, consistency p) of ``column`` against ``other`` on ``metric``,
+    over the clouds that every seed of both scored (ablate.core.statistics)."""
+    base, ours = _clouds(column_rows[other], metric, spec.rows), _clouds(column_rows[column], metric, spec.rows)
+    common = base.columns[base.notna().all().to_numpy()].intersection(ours.columns[ours.notna().all().to_numpy()])
+    base, ours = base[common].to_numpy(), ours[common].to_numpy()
+    splits = pd.factorize(common.get_level_values("split"))[0]
+    meshes = pd.factorize(common.get_level_values("shape").map(base_mesh))[0]
+    lower = LOWER_IS_BETTER[metric]
+    if len(common) == 0:
+        nan = math.nan
+        return Comparison(nan, nan, nan, nan, nan, nan, len(ours), len(base)), 0, 0, nan
+    if learned[other] or not learned[column]:
+        result = compare(base, ours, splits, meshes, lower, fixed_baseline=not learned[other], pooled_std=pooled_std)
+    else:  # a deterministic column against a learned baseline: the same test, the roles swapped
+        swapped = compare(ours, base, splits, meshes, lower, fixed_baseline=True, pooled_std=pooled_std)
+        result = Comparison(-swapped.gain, -swapped.high, -swapped.low, swapped.p_seed, swapped.p_permutation,
+                            swapped.detectable, len(ours), len(base))
+    _, consistency = paired_test(pd.Series(base.mean(axis=0)), pd.Series(ours.mean(axis=0)))
+    return result, len(common), int(meshes.max()) + 1, consistency
+
+
+def pooled_std(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool], metric: str) -> float:
+    """The seed std of the Average pooled over the table's learned columns (ablate.core.statistics)."""
+    return pooled_seed_std([per_seed(rows, metric, spec.rows)[AVERAGE].dropna().to_numpy()
+                            for label, rows in column_rows.items() if learned[label]])
+
+
+def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool]) -> pd.DataFrame:
+    """Each column against its baseline and its ``tested_against`` columns, a row each, on RMSE:
+    the gain with its hierarchical-bootstrap interval, the seed-level test that decides
+    "significant", what the table could detect at its seeds, and the per-shape consistency test.
     """
-    shape_rmse = {label: rows[rows["split"].isin(spec.rows)].groupby(["split", "shape"])["rmse"].mean()
-                  for label, rows in column_rows.items()}
+    spread = pooled_std(spec, column_rows, learned, "rmse")
     average = {label: aggregate(per_seed(rows, "rmse", spec.rows)).loc[AVERAGE]
                for label, rows in column_rows.items()}
     records = []
     for column, other in ((c, other) for c in spec.columns for other in c.compared_with):
-        n_pairs, p = paired_test(shape_rmse[other], shape_rmse[column.label])
-        base, ours = average[other], average[column.label]
+        result, clouds, meshes, consistency = compare_columns(spec, column_rows, learned, column.label, other,
+                                                              "rmse", spread)
+        fixed = not (learned[other] and learned[column.label])
         records.append({
-            "column": column.label, "baseline": other, "shapes": n_pairs,
-            "gain_deg": base["mean"] - ours["mean"], "seed_std": ours["std"],
-            "baseline_seed_std": base["std"], "seeds": int(ours["n_seeds"]),
-            "baseline_seeds": int(base["n_seeds"]), "p_value": p,
-            "significant": "n/a" if math.isnan(p) else ("yes" if p < ALPHA else "no"),
+            "column": column.label, "baseline": other, "seeds": result.seeds, "baseline_seeds": result.baseline_seeds,
+            "gain_deg": result.gain, "ci_low": result.low, "ci_high": result.high,
+            "seed_std": average[column.label]["std"], "baseline_seed_std": average[other]["std"],
+            "p_seed": result.p_seed, "p_permutation": result.p_permutation, "significant": result.significant,
+            "detectable_deg": result.detectable,
+            **{f"seeds_for_{gain}deg": seeds_needed(gain, spread, fixed) for gain in NEEDED_FOR},
+            "clouds": clouds, "meshes": meshes, "p_shapes": consistency,
         })
     return pd.DataFrame(records, columns=SIGNIFICANCE_COLUMNS)
 
@@ -315,7 +357,7 @@ def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf)
     return TableResult(
         spec,
         {metric: build_metric(spec, column_rows, metric, learned) for metric in METRICS},
-        significance(spec, column_rows),
+        significance(spec, column_rows, learned),
         {label: per_seed(rows, "rmse", spec.rows)[AVERAGE] for label, rows in column_rows.items()},
         used_runs(column_rows),
         missing_lines(spec, column_rows, learned, notes),
