@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from ablate.core.statistics import (POWER, base_mesh, compare, detectable_gain, permutation_p, pooled_seed_std,
-                                    seed_p, seeds_needed, split_average)
+from ablate.core.statistics import (POWER, Term, base_mesh, compare, contrast, detectable_gain, permutation_p,
+                                    pooled_seed_std, seed_p, seeds_needed, split_average)
 from ablate.report.tables import paired_test
 
 # A PCPNet-like test set: 22 base meshes, the first 19 in six variants (the splits), the last 3
@@ -144,3 +144,21 @@ def test_pooled_seed_std():
     expected = math.sqrt((2 * np.var(a, ddof=1) + 1 * np.var(b, ddof=1)) / 3)
     assert pooled_seed_std([a, b, np.array([9.0])]) == pytest.approx(expected)
     assert math.isnan(pooled_seed_std([np.array([1.0])]))
+
+
+def test_a_difference_of_gains_is_a_four_column_contrast():
+    """'The update gains more at x4 than at x1': (base4 - upd4) - (base1 - upd1), its seed-level test
+    Welch-Satterthwaite over the four columns' per-seed Averages."""
+    rng = np.random.default_rng(8)
+    base1, upd1 = simulated(rng, 3, gain=0.2, seed_std=0.05)
+    base4, upd4 = simulated(rng, 4, gain=0.4, seed_std=0.05)
+    terms = (Term(base4, 1.0), Term(upd4, -1.0), Term(base1, -1.0), Term(upd1, 1.0))
+    result = contrast(terms, SPLITS, MESHES)
+    gains = [compare(b, u, SPLITS, MESHES).gain for b, u in ((base4, upd4), (base1, upd1))]
+    assert result.gain == pytest.approx(gains[0] - gains[1])
+    averages = [split_average(t.values, SPLITS) for t in terms]
+    parts = [np.var(a, ddof=1) / len(a) for a in averages]
+    dof = sum(parts) ** 2 / sum(v ** 2 / (len(a) - 1) for v, a in zip(parts, averages))
+    assert result.p_seed == pytest.approx(2 * stats.t.sf(abs(result.gain) / math.sqrt(sum(parts)), dof))
+    assert math.isnan(result.p_permutation) and result.seeds == (4, 4, 3, 3)
+    assert result.low < result.gain < result.high

@@ -30,8 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, stats
 
-__all__ = ["ALPHA", "POWER", "Comparison", "base_mesh", "compare", "detectable_gain", "hierarchical_bootstrap",
-           "interval", "permutation_p", "pooled_seed_std", "seed_p", "seeds_needed", "split_average", "welch_dof"]
+__all__ = ["ALPHA", "POWER", "Comparison", "Term", "base_mesh", "compare", "contrast", "detectable_gain",
+           "hierarchical_bootstrap", "interval", "permutation_p", "pooled_seed_std", "seed_p", "seeds_needed",
+           "split_average"]
 
 ALPHA = 0.05
 POWER = 0.8
@@ -72,14 +73,32 @@ def _inflated(values: np.ndarray) -> np.ndarray:
     return mean + math.sqrt(n / (n - 1)) * (values - mean)
 
 
-def hierarchical_bootstrap(baseline: np.ndarray, column: np.ndarray, splits: np.ndarray, meshes: np.ndarray,
-                           draws: int = DRAWS, seed: int = 0) -> np.ndarray:
-    """(draws,) bootstrap Average differences baseline - column.
+@dataclass(frozen=True)
+class Term:
+    """One column in a contrast: its (seeds, clouds) values, its coefficient, and whether it is one
+    deterministic run (a classic estimator: no seed variance)."""
+
+    values: np.ndarray
+    coefficient: float
+    fixed: bool = False
+
+    @property
+    def seeds(self) -> int:
+        return len(self.values)
+
+
+def _pair(baseline: np.ndarray, column: np.ndarray, fixed_baseline: bool) -> tuple[Term, Term]:
+    """``column`` against ``baseline`` as a contrast: baseline - column."""
+    return Term(baseline, 1.0, fixed_baseline), Term(column, -1.0)
+
+
+def hierarchical_bootstrap(terms: tuple[Term, ...], splits: np.ndarray, meshes: np.ndarray, draws: int = DRAWS,
+                           seed: int = 0) -> np.ndarray:
+    """(draws,) bootstrap values of the contrast sum_i c_i Average_i.
 
     Each draw resamples each column's seeds with replacement (a one-run column stays as it is),
-    then the base meshes with replacement (one draw for both columns: the clouds stay paired), and
-    takes the difference of the two columns' split-averaged means. baseline: (n_b, clouds),
-    column: (n_c, clouds).
+    then the base meshes with replacement (one draw for every column: the clouds stay paired), and
+    takes the contrast of the columns' split-averaged seed means.
     """
     rng = np.random.default_rng(seed)
 
@@ -88,22 +107,36 @@ def hierarchical_bootstrap(baseline: np.ndarray, column: np.ndarray, splits: np.
         counts = rng.multinomial(n, np.full(n, 1.0 / n), size=draws) if n > 1 else np.ones((draws, 1))
         return counts @ _inflated(values) / n
 
-    difference = seed_means(baseline) - seed_means(column)
+    combined = sum(term.coefficient * seed_means(term.values) for term in terms)
     n_meshes = int(meshes.max()) + 1
     mesh_counts = rng.multinomial(n_meshes, np.full(n_meshes, 1.0 / n_meshes), size=draws)  # (draws, meshes)
-    return split_average(difference, splits, mesh_counts[:, meshes].astype(float))
+    return split_average(combined, splits, mesh_counts[:, meshes].astype(float))
+
+
+def _seed_parts(averages: list[np.ndarray], terms: tuple[Term, ...]) -> tuple[float, float]:
+    """(variance of the contrast of seed means, its Welch-Satterthwaite degrees of freedom) from the
+    per-seed Averages; the dof is NaN where a learned column has one seed."""
+    parts = [(term.coefficient ** 2 * np.var(avg, ddof=1) / len(avg), len(avg) - 1)
+             for avg, term in zip(averages, terms) if not term.fixed and len(avg) > 1]
+    if any(not term.fixed and term.seeds < 2 for term in terms) or not parts:
+        return 0.0, math.nan
+    variance = sum(v for v, _ in parts)
+    spread = sum(v ** 2 / dof for v, dof in parts)
+    return variance, (variance ** 2 / spread if spread > 0 else float(sum(dof for _, dof in parts)))
 
 
 def seed_p(baseline: np.ndarray, column: np.ndarray, fixed_baseline: bool = False) -> float:
     """Two-sided p of the seed-level test on per-seed Averages: Welch's t, or, against a
     deterministic baseline (one run, no seed variance), a one-sample t. NaN where a learned
     column has fewer than two seeds, or no seed differs from another (no spread to test against)."""
-    dof = welch_dof(baseline, column, fixed_baseline)
-    variance = (0.0 if fixed_baseline else _mean_variance(baseline)) + _mean_variance(column)
+    terms = _pair(baseline[:, None], column[:, None], fixed_baseline)
+    return _seed_test(baseline.mean() - column.mean(), *_seed_parts([baseline, column], terms))
+
+
+def _seed_test(difference: float, variance: float, dof: float) -> float:
     if math.isnan(dof) or variance == 0:
         return math.nan
-    t = (baseline.mean() - column.mean()) / math.sqrt(variance)
-    return float(2 * stats.t.sf(abs(t), dof))
+    return float(2 * stats.t.sf(abs(difference) / math.sqrt(variance), dof))
 
 
 def permutation_p(baseline: np.ndarray, column: np.ndarray) -> float:
@@ -131,19 +164,14 @@ def pooled_seed_std(per_seed: list[np.ndarray]) -> float:
     return math.sqrt(sum((len(v) - 1) * np.var(v, ddof=1) for v in usable) / dof)
 
 
-def _scale(std: float, n_baseline: float, n_column: int) -> tuple[int, float]:
-    """(degrees of freedom, standard error of the gain) of the seed-level t test (pooled-variance
-    approximation); n_baseline = inf for a deterministic baseline (a one-sample test)."""
-    if math.isinf(n_baseline):
-        return n_column - 1, std / math.sqrt(n_column)
-    return int(n_baseline + n_column - 2), std * math.sqrt(1 / n_baseline + 1 / n_column)
-
-
-def _power(gain: float, std: float, n_baseline: float, n_column: int) -> float:
-    """Power of the two-sided seed-level t test at ``gain`` (NaN where it cannot run)."""
-    dof, scale = _scale(std, n_baseline, n_column)
+def _power(gain: float, std: float, learned: tuple[tuple[float, float], ...]) -> float:
+    """Power of the two-sided seed-level t test of a contrast at ``gain``, for a seed std ``std``
+    shared by its learned columns, given as (coefficient, seeds) (pooled-variance approximation:
+    dof = sum of seeds - 1); NaN where it cannot run."""
+    dof = sum(n - 1 for _, n in learned)
     if dof < 1:
         return math.nan
+    scale = std * math.sqrt(sum(c ** 2 / n for c, n in learned))
     critical = stats.t.ppf(1 - ALPHA / 2, dof)
     shift = gain / scale
     # The far tail's term is below 1e-3 for a shift >= 0 and NaN in scipy at large shifts.
@@ -151,14 +179,24 @@ def _power(gain: float, std: float, n_baseline: float, n_column: int) -> float:
     return float(stats.nct.sf(critical, dof, shift) + (0.0 if math.isnan(far) else far))
 
 
+def _learned(n_baseline: float, n_column: int) -> tuple[tuple[float, float], ...]:
+    """A pair's learned columns as (coefficient, seeds); n_baseline = inf: a deterministic baseline."""
+    return ((-1.0, n_column),) if math.isinf(n_baseline) else ((1.0, n_baseline), (-1.0, n_column))
+
+
+def _detectable(std: float, learned: tuple[tuple[float, float], ...]) -> float:
+    if math.isnan(std) or std == 0 or sum(n - 1 for _, n in learned) < 1:
+        return math.nan
+    scale = std * math.sqrt(sum(c ** 2 / n for c, n in learned))
+    # The power reaches POWER below 30 standard errors at every dof >= 1 (t(1)'s critical value is 12.7).
+    return float(optimize.brentq(lambda g: _power(g, std, learned) - POWER, 1e-6 * scale, 30 * scale))
+
+
 def detectable_gain(std: float, n_baseline: float, n_column: int) -> float:
     """The smallest gain the seed-level test detects with probability POWER at level ALPHA, for a
-    seed std ``std`` and these seed counts (NaN when the test cannot run)."""
-    dof, scale = _scale(std, n_baseline, n_column)
-    if math.isnan(std) or std == 0 or dof < 1:
-        return math.nan
-    # The power reaches POWER below 30 standard errors at every dof >= 1 (t(1)'s critical value is 12.7).
-    return float(optimize.brentq(lambda g: _power(g, std, n_baseline, n_column) - POWER, 1e-6 * scale, 30 * scale))
+    seed std ``std`` and these seed counts (n_baseline = inf: a deterministic baseline; NaN when
+    the test cannot run)."""
+    return _detectable(std, _learned(n_baseline, n_column))
 
 
 def seeds_needed(gain: float, std: float, fixed_baseline: bool = False) -> float:
@@ -170,37 +208,19 @@ def seeds_needed(gain: float, std: float, fixed_baseline: bool = False) -> float
     if std == 0:
         return 2
     for n in range(2, MAX_SEEDS + 1):
-        if _power(gain, std, math.inf if fixed_baseline else n, n) >= POWER:
+        if _power(gain, std, _learned(math.inf if fixed_baseline else n, n)) >= POWER:
             return n
     return math.inf
-
-
-def _mean_variance(values: np.ndarray) -> float:
-    """The variance of the mean of ``values`` (0 for one value)."""
-    return float(np.var(values, ddof=1) / len(values)) if len(values) > 1 else 0.0
-
-
-def welch_dof(baseline: np.ndarray, column: np.ndarray, fixed_baseline: bool = False) -> float:
-    """Welch-Satterthwaite degrees of freedom of the seed-level test on per-seed Averages (n - 1 of
-    the learned column against a deterministic baseline); NaN where a learned column has one seed."""
-    if len(column) < 2 or (not fixed_baseline and len(baseline) < 2):
-        return math.nan
-    if fixed_baseline:
-        return float(len(column) - 1)
-    a, b = np.var(baseline, ddof=1) / len(baseline), np.var(column, ddof=1) / len(column)
-    if a + b == 0:
-        return float(len(baseline) + len(column) - 2)
-    return float((a + b) ** 2 / (a ** 2 / (len(baseline) - 1) + b ** 2 / (len(column) - 1)))
 
 
 def interval(gain: float, boot: np.ndarray, seed_variance: float, seed_dof: float, meshes: int
              ) -> tuple[float, float]:
     """The gain's CONFIDENCE interval: gain ± t times the hierarchical bootstrap's standard error,
     the t's degrees of freedom Satterthwaite's for the error's two parts, the seeds' (variance
-    ``seed_variance`` of the difference of seed means, ``seed_dof``) and the base meshes' (the
-    rest, meshes - 1). Not the bootstrap's own percentiles: with 2-3 seeds a percentile interval
-    covers the true gain in only 85-90% of simulated tables (tests/core/), since the seed variance
-    is itself estimated from 2-3 numbers. NaN without a seed spread."""
+    ``seed_variance`` of the contrast of seed means, ``seed_dof``) and the base meshes' (the rest,
+    meshes - 1). Not the bootstrap's own percentiles: with 2-3 seeds a percentile interval covers
+    the true gain in only 85-90% of simulated tables (tests/core/), since the seed variance is
+    itself estimated from 2-3 numbers. NaN without a seed spread."""
     if math.isnan(seed_dof):
         return math.nan, math.nan
     total = float(np.var(boot, ddof=1))
@@ -214,37 +234,47 @@ def interval(gain: float, boot: np.ndarray, seed_variance: float, seed_dof: floa
 
 @dataclass(frozen=True)
 class Comparison:
-    """One column against another on one metric (gain: positive = the column is better)."""
+    """A contrast of columns on one metric, most often one column against its baseline (gain:
+    positive = the column is better)."""
 
     gain: float
     low: float  # the gain's CONFIDENCE interval, hierarchical bootstrap
     high: float
     p_seed: float  # seed-level test: decides "significant"
-    p_permutation: float
+    p_permutation: float  # NaN unless two learned columns
     detectable: float  # the smallest gain detectable at these seeds (from the pooled seed std)
-    seeds: int
-    baseline_seeds: int
+    seeds: tuple[int, ...]  # per column, in the contrast's order
 
     @property
     def significant(self) -> str:
         return "n/a" if math.isnan(self.p_seed) else ("yes" if self.p_seed < ALPHA else "no")
 
 
-def compare(baseline: np.ndarray, column: np.ndarray, splits: np.ndarray, meshes: np.ndarray,
-            lower_is_better: bool = True, fixed_baseline: bool = False, pooled_std: float = math.nan,
-            draws: int = DRAWS) -> Comparison:
-    """``column`` against ``baseline`` (each (seeds, clouds) on the same clouds).
+def contrast(terms: tuple[Term, ...], splits: np.ndarray, meshes: np.ndarray, lower_is_better: bool = True,
+             pooled_std: float = math.nan, draws: int = DRAWS) -> Comparison:
+    """The contrast sum_i c_i Average_i of columns scored on the same clouds (each term's values
+    (seeds, clouds)); its sign flipped where higher is better, so that positive is a gain. A
+    difference of two gains (column A over its baseline against column B over its) is four terms.
 
-    fixed_baseline: the baseline is one deterministic run (a classic estimator);
     pooled_std: the table's pooled seed std of the Average, for the detectable gain.
     """
     sign = 1.0 if lower_is_better else -1.0
-    base_avg, column_avg = split_average(baseline, splits), split_average(column, splits)
-    gain = sign * (base_avg.mean() - column_avg.mean())
-    seed_variance = (0.0 if fixed_baseline else _mean_variance(base_avg)) + _mean_variance(column_avg)
-    low, high = interval(gain, sign * hierarchical_bootstrap(baseline, column, splits, meshes, draws), seed_variance,
-                         welch_dof(base_avg, column_avg, fixed_baseline), int(meshes.max()) + 1)
-    n_base = math.inf if fixed_baseline else len(baseline)
-    return Comparison(float(gain), float(low), float(high), seed_p(base_avg, column_avg, fixed_baseline),
-                      math.nan if fixed_baseline else permutation_p(base_avg, column_avg),
-                      detectable_gain(pooled_std, n_base, len(column)), len(column), len(baseline))
+    averages = [split_average(term.values, splits) for term in terms]
+    raw = sum(term.coefficient * avg.mean() for term, avg in zip(terms, averages))
+    variance, dof = _seed_parts(averages, terms)
+    low, high = interval(sign * raw, sign * hierarchical_bootstrap(terms, splits, meshes, draws), variance, dof,
+                         int(meshes.max()) + 1)
+    learned = [(i, term) for i, term in enumerate(terms) if not term.fixed]
+    two = len(terms) == 2 and len(learned) == 2
+    permutation = permutation_p(*averages) if two else math.nan
+    detectable = _detectable(pooled_std, tuple((term.coefficient, term.seeds) for _, term in learned))
+    return Comparison(float(sign * raw), float(low), float(high), _seed_test(raw, variance, dof), permutation,
+                      detectable, tuple(term.seeds for term in terms))
+
+
+def compare(baseline: np.ndarray, column: np.ndarray, splits: np.ndarray, meshes: np.ndarray,
+            lower_is_better: bool = True, fixed_baseline: bool = False, pooled_std: float = math.nan,
+            draws: int = DRAWS) -> Comparison:
+    """``column`` against ``baseline`` (each (seeds, clouds) on the same clouds); fixed_baseline:
+    the baseline is one deterministic run (a classic estimator)."""
+    return contrast(_pair(baseline, column, fixed_baseline), splits, meshes, lower_is_better, pooled_std, draws)

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import wilcoxon
 
-from ablate.core.statistics import ALPHA, Comparison, base_mesh, compare, pooled_seed_std, seeds_needed
+from ablate.core.statistics import Comparison, Term, base_mesh, contrast, pooled_seed_std, seeds_needed
 from ablate.runs.identity import ADDED_LATER
 
 from .collect import METRICS, SPLITS, canonical
@@ -268,27 +268,26 @@ def _clouds(rows: pd.DataFrame, metric: str, splits: tuple[str, ...]) -> pd.Data
                             aggfunc="mean").astype(float) * METRIC_SCALE[metric]
 
 
-def compare_columns(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool],
-                    column: str, other: str, metric: str, pooled_std: float) -> tuple[Comparison, int, int, float]:
-    """(comparison, clouds, meshes, consistency p) of ``column`` against ``other`` on ``metric``,
-    over the clouds that every seed of both scored (ablate.core.statistics)."""
-    base, ours = _clouds(column_rows[other], metric, spec.rows), _clouds(column_rows[column], metric, spec.rows)
-    common = base.columns[base.notna().all().to_numpy()].intersection(ours.columns[ours.notna().all().to_numpy()])
-    base, ours = base[common].to_numpy(), ours[common].to_numpy()
-    splits = pd.factorize(common.get_level_values("split"))[0]
-    meshes = pd.factorize(common.get_level_values("shape").map(base_mesh))[0]
-    lower = LOWER_IS_BETTER[metric]
+def contrast_of(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool],
+                coefficients: dict[str, float], metric: str, splits: tuple[str, ...] | None = None,
+                pooled: float = math.nan) -> tuple[Comparison, int, int]:
+    """(contrast, clouds, meshes) of sum_label c_label Average_label on ``metric`` over ``splits``
+    (default the table's), on the clouds that every seed of every column scored
+    (ablate.core.statistics). A column against its baseline is {baseline: 1, column: -1}."""
+    splits = spec.rows if splits is None else splits
+    values = {label: _clouds(column_rows[label], metric, splits) for label in coefficients}
+    common = None
+    for frame in values.values():
+        scored = frame.columns[frame.notna().all().to_numpy()]
+        common = scored if common is None else common.intersection(scored)
     if len(common) == 0:
         nan = math.nan
-        return Comparison(nan, nan, nan, nan, nan, nan, len(ours), len(base)), 0, 0, nan
-    if learned[other] or not learned[column]:
-        result = compare(base, ours, splits, meshes, lower, fixed_baseline=not learned[other], pooled_std=pooled_std)
-    else:  # a deterministic column against a learned baseline: the same test, the roles swapped
-        swapped = compare(ours, base, splits, meshes, lower, fixed_baseline=True, pooled_std=pooled_std)
-        result = Comparison(-swapped.gain, -swapped.high, -swapped.low, swapped.p_seed, swapped.p_permutation,
-                            swapped.detectable, len(ours), len(base))
-    _, consistency = paired_test(pd.Series(base.mean(axis=0)), pd.Series(ours.mean(axis=0)))
-    return result, len(common), int(meshes.max()) + 1, consistency
+        return Comparison(nan, nan, nan, nan, nan, nan, tuple(len(v) for v in values.values())), 0, 0
+    split_codes = pd.factorize(common.get_level_values("split"))[0]
+    meshes = pd.factorize(common.get_level_values("shape").map(base_mesh))[0]
+    terms = tuple(Term(values[label][common].to_numpy(), c, not learned[label]) for label, c in coefficients.items())
+    return (contrast(terms, split_codes, meshes, LOWER_IS_BETTER[metric], pooled), len(common),
+            int(meshes.max()) + 1)
 
 
 def pooled_std(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool], metric: str) -> float:
@@ -305,19 +304,21 @@ def significance(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned:
     spread = pooled_std(spec, column_rows, learned, "rmse")
     average = {label: aggregate(per_seed(rows, "rmse", spec.rows)).loc[AVERAGE]
                for label, rows in column_rows.items()}
+    shapes = {label: rows[rows["split"].isin(spec.rows)].groupby(["split", "shape"])["rmse"].mean()
+              for label, rows in column_rows.items()}
     records = []
     for column, other in ((c, other) for c in spec.columns for other in c.compared_with):
-        result, clouds, meshes, consistency = compare_columns(spec, column_rows, learned, column.label, other,
-                                                              "rmse", spread)
+        result, clouds, meshes = contrast_of(spec, column_rows, learned, {other: 1.0, column.label: -1.0}, "rmse",
+                                             pooled=spread)
         fixed = not (learned[other] and learned[column.label])
         records.append({
-            "column": column.label, "baseline": other, "seeds": result.seeds, "baseline_seeds": result.baseline_seeds,
+            "column": column.label, "baseline": other, "seeds": result.seeds[1], "baseline_seeds": result.seeds[0],
             "gain_deg": result.gain, "ci_low": result.low, "ci_high": result.high,
             "seed_std": average[column.label]["std"], "baseline_seed_std": average[other]["std"],
             "p_seed": result.p_seed, "p_permutation": result.p_permutation, "significant": result.significant,
             "detectable_deg": result.detectable,
             **{f"seeds_for_{gain}deg": seeds_needed(gain, spread, fixed) for gain in NEEDED_FOR},
-            "clouds": clouds, "meshes": meshes, "p_shapes": consistency,
+            "clouds": clouds, "meshes": meshes, "p_shapes": paired_test(shapes[other], shapes[column.label])[1],
         })
     return pd.DataFrame(records, columns=SIGNIFICANCE_COLUMNS)
 
