@@ -40,6 +40,8 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     parser.add_argument("--data", default=None, help="benchmark name (data.name) to report")
     parser.add_argument("--budget", default=None, help="budget name to report")
+    parser.add_argument("--claims", type=Path, default=None,
+                        help="a claims file checked against the tables into claims.md (default: claims.yaml in --out)")
     return parser
 
 
@@ -56,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         from ablate.cli.writable import unwritable
         from ablate.data.protected import protected_folder
 
-        for source in (*(runs or ()), args.from_csv):
+        for source in (*(runs or ()), args.from_csv, args.claims):
             if source is not None and not source.exists():
                 raise FileNotFoundError(f"{source} does not exist")
         blocked = unwritable(args.out)
@@ -68,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--out {args.out}: {protected}; give --out a folder outside it")
         try:
             report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
-                                  args.config_dir, args.override, args.note)
+                                  args.config_dir, args.override, args.note, args.claims)
         except pd.errors.ParserError as exc:  # an unusable results.csv
             raise ValueError(str(exc)) from None
         print(report.summary())

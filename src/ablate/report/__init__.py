@@ -17,6 +17,7 @@ import pandas as pd
 from ablate.runs.atomic import atomic_write_text
 from ablate.config import ConfigError
 
+from .claims import CLAIMS_CSV, CLAIMS_MD, CLAIMS_YAML, claims_markdown, evaluate_claims, read_claims
 from .collect import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv, single_variant
 from .figures import write_figure
 from .render import failed_lines, provenance, write_readme, write_table
@@ -103,16 +104,29 @@ def _refuse_clashes(specs, overrides) -> None:
                                   f"table/{spec.name}.yaml; report that table without it")
 
 
+def write_claims(built: list[TableResult], path: Path, out: Path) -> list[Path]:
+    """claims.md and claims.csv in ``out`` from the claims file at ``path`` (none: nothing written)."""
+    if not path.is_file():
+        return []
+    frame = evaluate_claims(read_claims(path), built, path)
+    paths = [out / CLAIMS_MD, out / CLAIMS_CSV]
+    atomic_write_text(paths[0], claims_markdown(frame))
+    atomic_write_text(paths[1], frame.to_csv(index=False))
+    return paths
+
+
 def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | None = None, budget: str | None = None,
                  from_csv: Path | None = None, tables: list[str] | None = None,
-                 config_dirs: list[Path] = (), overrides: list[str] = (), note: str | None = None) -> Report:
+                 config_dirs: list[Path] = (), overrides: list[str] = (), note: str | None = None,
+                 claims: Path | None = None) -> Report:
     """Read the runs (and/or a results.csv), build the tables and write all report files.
 
     runs_dir: a folder of run folders, or several (read as one);
     tables: names of table files (default: all of conf/table/ and the config dirs' table/);
     config_dirs: added to Hydra's search path (a user's own tables and components);
     overrides: applied to every column's config (as they were to the sweep's command line);
-    note: a line for the provenance (e.g. where the runs come from).
+    note: a line for the provenance (e.g. where the runs come from);
+    claims: a claims file (default: ``claims.yaml`` in ``out``, if there): claims.md and claims.csv.
     """
     if runs_dir is None and from_csv is None:
         runs_dir = Path("runs")
@@ -147,5 +161,6 @@ def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | 
     files = [path for result in built for path in (*write_table(result, prov, out), *write_figure(result, out))]
     results_csv = out / "results.csv"
     atomic_write_text(results_csv, results.to_csv(index=False))
-    files += [results_csv, write_readme(built, prov, out)]
+    files += [results_csv, *write_claims(built, Path(claims) if claims else out / CLAIMS_YAML, out),
+              write_readme(built, prov, out)]
     return Report(built, failed_lines(status), int((status["status"] == "malformed").sum()), len(status), note, files)

@@ -18,6 +18,7 @@ from ablate.runs import git_commit
 from .collect import SPLIT_LABELS
 from ablate.core.statistics import ALPHA, POWER
 
+from .claims import CLAIMS_MD
 from .tables import METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, PARTIAL, TableResult
 from .texwidth import TABCOLSEP, TEXT_WIDTH, width
 
@@ -41,18 +42,25 @@ _LATEX_CHARS = {
 _ROW_LABEL_WIDTH = TEXT_WIDTH / 2
 SIGNIFICANCE_NOTE = (
     "Each column against its baseline on the Average RMSE, with the training run (seed) as the unit and the base "
-    "mesh as the cluster. gain = the baseline's Average minus the column's (degrees; positive: the column is "
-    "better); 95% interval (ci_low, ci_high): hierarchical bootstrap, each column's seeds then the base meshes "
-    "resampled over paired per-cloud differences, the seeds' spread corrected by sqrt(n/(n-1)), gain ± t times "
-    "its standard error with Satterthwaite's degrees of freedom for the seed and mesh parts (Davison & Hinkley "
-    "1997, sec. 3.8). p_seed: Welch's t on the per-seed Averages (against a classic column, one run, a one-sample "
-    f"t); significant = p_seed below {ALPHA} (n/a: a learned column has one seed). p_permutation: the exact "
-    "permutation test over seeds (it cannot go below 2/C(n_b+n_c, n_c): 0.33 at 2 + 2 seeds, 0.1 at 3 + 3). "
-    f"detectable_deg: the smallest gain p_seed detects at these seeds with power {POWER:g} (level {ALPHA}), from "
-    "the seed std of the Average pooled over the table's learned columns; seeds_for_0.1deg / 0.2deg: seeds per "
-    "column for that gain (inf: more than 100). p_shapes: the Wilcoxon signed-rank test over test clouds of the "
-    "seed-averaged RMSE (consistency over these shapes, not over training runs; n/a below "
-    f"{MIN_PAIRS} non-tied pairs)."
+    "mesh as the cluster. gain: the baseline's Average minus the column's (degrees; positive: the column is "
+    "better). 95% CI: a hierarchical bootstrap, each column's seeds then the base meshes resampled over paired "
+    "per-cloud differences (the seeds' spread corrected by sqrt(n/(n-1))), the gain ± t times its standard error "
+    "with Satterthwaite's degrees of freedom for the seed and mesh parts (Davison & Hinkley 1997, sec. 3.8). "
+    "p seed: Welch's t on the per-seed Averages (against a classic column, one deterministic run, a one-sample t); "
+    f"significant: p seed below {ALPHA} (n/a: a learned column has one seed). p perm.: the exact permutation test "
+    "over seeds, whose floor is 2/C(n_b+n_c, n_c) (0.33 at 2 v 2 seeds, 0.1 at 3 v 3, 0.008 at 5 v 5). detectable: "
+    f"the smallest gain p seed detects at these seeds with power {POWER:g} at level {ALPHA}, from the seed std of "
+    "the Average pooled over the table's learned columns; seeds for 0.1 / 0.2: seeds per column for a 0.1° / "
+    "0.2° gain (>100: more than 100). p shapes: the Wilcoxon signed-rank test over test clouds of the "
+    "seed-averaged RMSE: whether a difference is consistent over these shapes, not whether another training run "
+    f"would repeat it (n/a below {MIN_PAIRS} non-tied pairs). The CSV holds the same numbers unrounded."
+)
+# The LaTeX float's footnote: the same, short enough to stand under each part of a wide table.
+SIGNIFICANCE_KEY = (
+    "gain: the baseline's Average RMSE minus the column's (°). 95% CI: hierarchical bootstrap (seeds, then base "
+    f"meshes). p seed: Welch's t on per-seed Averages; significant below {ALPHA}. p perm.: exact permutation over "
+    f"seeds. detectable: smallest gain found with power {POWER:g}. seeds for 0.1 / 0.2: seeds per column for that "
+    "gain (°). p shapes: Wilcoxon over test clouds (consistency over shapes, not over training runs)."
 )
 
 
@@ -320,9 +328,8 @@ def table_latex(result: TableResult, prov: Provenance) -> str:
             parts.append(to_latex(reported, None, f"{spec.title}: {METRIC_TITLES[metric]} reported by the paper",
                                   f"tab:{spec.name}-{metric}-paper", transposable=True))
     if not result.significance.empty:
-        parts.append(to_latex(significance_text(result.significance), None,
-                              f"{spec.title}: significance. {SIGNIFICANCE_NOTE}",
-                              f"tab:{spec.name}-significance"))
+        parts.append(to_latex(significance_text(result.significance), None, f"{spec.title}: significance (RMSE)",
+                              f"tab:{spec.name}-significance", SIGNIFICANCE_KEY))
     return "\n".join(parts)
 
 
@@ -360,6 +367,8 @@ def write_readme(results: list[TableResult], prov: Provenance, out: Path) -> Pat
     parts = ["# ablate report", "", *(f"- {line}" for line in prov.lines), ""]
     if (out / NOTES).exists():  # hand-written beside the generated files (reports/notes.md)
         parts += [f"What the results say, and how each was made: [{NOTES}]({NOTES}) (hand-written).", ""]
+    if (out / CLAIMS_MD).exists():  # written just before, from the hand-written claims.yaml
+        parts += [f"Each claim made of these tables, with its test and verdict: [{CLAIMS_MD}]({CLAIMS_MD}).", ""]
     parts += ["## Tables", ""]
     for result in results:
         filled, total = result.cells()

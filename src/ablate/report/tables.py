@@ -64,6 +64,8 @@ class TableResult:
     # One row per (column, run) whose rows a cell took: column, run_dir, seed, git_commit; the
     # table's own provenance (its seeds, runs, commits) and the marks on its columns come from it.
     used: pd.DataFrame
+    rows: dict[str, pd.DataFrame]  # column label -> the per-shape rows of the runs its cells took
+    learned: dict[str, bool]  # column label -> whether it is a learned (seeded) column
     missing: list[str] = field(default_factory=list)
 
     def cells(self) -> tuple[int, int]:
@@ -290,9 +292,11 @@ def contrast_of(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: 
             int(meshes.max()) + 1)
 
 
-def pooled_std(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool], metric: str) -> float:
-    """The seed std of the Average pooled over the table's learned columns (ablate.core.statistics)."""
-    return pooled_seed_std([per_seed(rows, metric, spec.rows)[AVERAGE].dropna().to_numpy()
+def pooled_std(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool], metric: str,
+               splits: tuple[str, ...] | None = None) -> float:
+    """The seed std of the Average over ``splits`` (default the table's) pooled over the table's
+    learned columns (ablate.core.statistics)."""
+    return pooled_seed_std([per_seed(rows, metric, spec.rows if splits is None else splits)[AVERAGE].dropna().to_numpy()
                             for label, rows in column_rows.items() if learned[label]])
 
 
@@ -361,5 +365,7 @@ def build_table(spec: TableSpec, results: pd.DataFrame, selector_of: SelectorOf)
         significance(spec, column_rows, learned),
         {label: per_seed(rows, "rmse", spec.rows)[AVERAGE] for label, rows in column_rows.items()},
         used_runs(column_rows),
+        column_rows,
+        learned,
         missing_lines(spec, column_rows, learned, notes),
     )
