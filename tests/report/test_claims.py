@@ -125,3 +125,13 @@ def test_the_committed_claims_rebuild_from_the_committed_results(tmp_path):
     assert (out / "claims.csv").read_text() == (REPO / "reports" / "claims.csv").read_text()
     assert (out / "claims.md").read_text() == (REPO / "reports" / "claims.md").read_text()
     assert np.isfinite(pd.read_csv(out / "claims.csv")["gain"]).all()
+
+
+def test_the_notes_verdicts_are_the_claims_files():
+    """reports/notes.md names a claim as [VERDICT](claims.md#ID): each verdict is the one claims.md gives."""
+    notes = (REPO / "reports" / "notes.md").read_text()
+    links = re.findall(r"\[([^\]]+)\]\(((?:procedural/)?claims\.md)#([\w-]+)\)", notes)
+    assert len(links) >= 20
+    for text, target, claim in links:
+        frame = pd.read_csv(REPO / "reports" / target.replace(".md", ".csv"), keep_default_na=False).set_index("id")
+        assert frame.loc[claim, "verdict"] == text, f"notes.md calls {claim} {text!r}; {target}: {frame.loc[claim, 'verdict']!r}"
