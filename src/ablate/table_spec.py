@@ -38,6 +38,24 @@ class Column:
 
 
 @dataclass(frozen=True)
+class SeedRule:
+    """As many seeds as a table's comparisons need: each learned column starts with ``minimum``
+    seeds; while a comparison (a column against its baseline or a ``tested_against`` column) is not
+    settled, the side with fewer seeds (both, when equal) gets one more, up to ``maximum``.
+    Settled: ``until: sign``, the seed-level test significant and the 95% interval clear of zero;
+    ``until: {half_width: H}``, the interval's half-width at most H degrees."""
+
+    minimum: int
+    maximum: int
+    half_width: float | None = None  # None: until the sign is settled
+
+    def describe(self) -> str:
+        until = "the sign of each gain is settled" if self.half_width is None else \
+            f"each gain's 95% interval is at most ±{self.half_width:g}°"
+        return f"{self.minimum} to {self.maximum} seeds a column, until {until}"
+
+
+@dataclass(frozen=True)
 class TableSpec:
     """A table: name (file stem), caption, columns, seeds, rows, and the paper's own columns."""
 
@@ -52,6 +70,12 @@ class TableSpec:
     x_label: str | None = None
     x_log: bool = False
     x_suffix: str = ""  # "x": ticks "1x", "4x", "16x"
+    seed_rule: SeedRule | None = None  # with a rule, ``seeds`` are 0 .. maximum - 1, the seeds a column may get
+
+    @property
+    def expected_seeds(self) -> int:
+        """The seeds a learned column must have before its cells are complete (a rule's minimum)."""
+        return len(self.seeds) if self.seed_rule is None else self.seed_rule.minimum
 
 
 def table_spec(name: str, cfg) -> TableSpec:
@@ -79,7 +103,8 @@ def parse_table(name: str, raw: dict, where: str) -> TableSpec:
         return value
 
     title = need(raw, "title", str, "table.")
-    seeds = tuple(need(raw, "seeds", list, "table."))
+    rule = _seed_rule(raw["seeds"], where) if isinstance(raw.get("seeds"), dict) else None
+    seeds = tuple(range(rule.maximum)) if rule else tuple(need(raw, "seeds", list, "table."))
     if not seeds or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
         raise ConfigError(f"{where}: table.seeds = {list(seeds)}: expected a non-empty list of integers >= 0")
     if len(set(seeds)) != len(seeds):
@@ -121,7 +146,27 @@ def parse_table(name: str, raw: dict, where: str) -> TableSpec:
     if not isinstance(x_suffix, str):
         raise ConfigError(f"{where}: table.x_suffix = {x_suffix!r}: expected a text (e.g. x for ticks 1x, 4x)")
     return TableSpec(name, title, columns, seeds, rows, bool(raw.get("improvement_row", False)), references,
-                     x_label, x_log, x_suffix)
+                     x_label, x_log, x_suffix, rule)
+
+
+def _seed_rule(raw: dict, where: str) -> SeedRule:
+    """table.seeds as a rule: {min: N, max: M, until: sign | {half_width: H}}."""
+    at = f"{where}: table.seeds"
+    unknown = sorted(set(raw) - {"min", "max", "until"})
+    if unknown:
+        raise ConfigError(f"{at}: unknown key(s) {unknown}; a seed rule has min, max and until (or give a list of seeds)")
+    low, high, until = raw.get("min"), raw.get("max"), raw.get("until", "sign")
+    for key, value in (("min", low), ("max", high)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 2:
+            raise ConfigError(f"{at}.{key} = {value!r}: expected an integer >= 2 (a seed-level test needs two seeds)")
+    if high < low:
+        raise ConfigError(f"{at}: max = {high} is below min = {low}")
+    if until == "sign":
+        return SeedRule(low, high)
+    width = until.get("half_width") if isinstance(until, dict) and set(until) == {"half_width"} else None
+    if isinstance(width, bool) or not isinstance(width, (int, float)) or not math.isfinite(width) or width <= 0:
+        raise ConfigError(f"{at}.until = {until!r}: expected sign or {{half_width: DEGREES}} (a positive number)")
+    return SeedRule(low, high, float(width))
 
 
 def override_key(override: str) -> str:

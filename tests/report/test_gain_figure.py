@@ -78,7 +78,7 @@ def test_the_gain_figure_plots_each_series_gain_over_its_baseline(gains_report, 
 def _result(per_seed: dict[str, dict[int, float]], columns: tuple[Column, ...]) -> TableResult:
     spec = TableSpec("t", "t", columns, seeds=(0, 1, 2))
     return TableResult(spec, {}, pd.DataFrame(), {k: pd.Series(v, dtype=float) for k, v in per_seed.items()},
-                       pd.DataFrame())
+                       pd.DataFrame(), {}, {})
 
 
 def test_gains_pair_seeds_and_skip_empty_cells():

@@ -274,7 +274,7 @@ def write_gain_figure(result: TableResult, out: Path) -> list[Path]:
         ax.plot(at, [p.mean for p in points], "-", color=colour, lw=1.4, zorder=2, label=None)
         ax.plot([], [], "-", marker=marker, color=colour, label=label)  # the legend's entry
         for where, p in zip(at, points):
-            full = p.n >= len(spec.seeds)
+            full = p.n >= spec.expected_seeds
             partial |= not full
             if p.n > 1:
                 ax.errorbar(where, p.mean, yerr=p.std, fmt="none", ecolor=colour, elinewidth=1.2, capsize=4, zorder=3)
@@ -294,11 +294,11 @@ def write_gain_figure(result: TableResult, out: Path) -> list[Path]:
     ax.set_xticks(xs, [f"{x:g}{spec.x_suffix}" for x in xs])
     ax.set_xlabel(spec.x_label or "x")
     ax.set_ylabel(GAIN_LABEL)
-    ax.set_title(f"{spec.title}\nabove 0: better than the baseline; mean ± seed std over seeds "
-                 f"{', '.join(map(str, spec.seeds))}", fontsize=9)
+    seeds = spec.seed_rule.describe() if spec.seed_rule else f"seeds {', '.join(map(str, spec.seeds))}"
+    ax.set_title(f"{spec.title}\nabove 0: better than the baseline; mean ± seed std over {seeds}", fontsize=9)
     ax.grid(alpha=0.3)
     if partial:
-        ax.plot([], [], "o", ms=7, color="0.3", mfc="white", mew=1.5, label=f"hollow: fewer than {len(spec.seeds)} seeds")
+        ax.plot([], [], "o", ms=7, color="0.3", mfc="white", mew=1.5, label=f"hollow: fewer than {spec.expected_seeds} seeds")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     paths = [out / f"{spec.name}{GAIN_SUFFIX}.png", out / f"{spec.name}{GAIN_SUFFIX}.pdf"]
     save(fig, paths[0], close=False)

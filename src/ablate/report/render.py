@@ -19,6 +19,7 @@ from .collect import SPLIT_LABELS
 from ablate.core.statistics import ALPHA, POWER
 
 from .claims import CLAIMS_MD
+from .seed_rule import decide
 from .tables import METRIC_TITLES, MIN_PAIRS, PAPER_PREFIX, PARTIAL, TableResult
 from .texwidth import TABCOLSEP, TEXT_WIDTH, width
 
@@ -290,13 +291,20 @@ def _list(lines: list[str], empty: str) -> str:
     return "\n".join(f"- {line}" for line in lines) if lines else empty
 
 
+def _fewer(spec) -> str:
+    """What the PARTIAL mark means for this table's seeds."""
+    if spec.seed_rule is not None:
+        return f"fewer than the seed rule's minimum of {spec.seed_rule.minimum} seeds"
+    return f"fewer seeds than the table's ({', '.join(map(str, spec.seeds))})"
+
+
 def table_markdown(result: TableResult, prov: Provenance) -> str:
     """The whole Markdown file of one table."""
     marks, footnote = commit_marks(result), commit_footnote(result)
     parts = [f"# {result.spec.title}", "", "\n".join(f"> {line}  " for line in table_provenance(prov, result)), "",
              "Bold: best of our columns per row. Columns prefixed `paper:` are the paper's "
              "reported RMSE, for reference only. Cells: mean ± std over seeds (one seed: the "
-             f"value); {PARTIAL} = fewer seeds than the table's ({', '.join(map(str, result.spec.seeds))}); "
+             f"value); {PARTIAL} = {_fewer(result.spec)}; "
              "— = no results.", ""]
     for metric, table in result.metrics.items():
         parts += [f"## {METRIC_TITLES[metric]}", "", to_markdown(_marked(labelled(table.text), marks),
@@ -305,8 +313,19 @@ def table_markdown(result: TableResult, prov: Provenance) -> str:
     if not result.significance.empty:
         parts += ["## Significance (RMSE)", "", SIGNIFICANCE_NOTE, "",
                   significance_text(result.significance).to_markdown(stralign="right", disable_numparse=True), ""]
+    if result.spec.seed_rule is not None:
+        parts += ["## Seeds", "", f"Seed rule: {result.spec.seed_rule.describe()} (the table sweep adds seeds by "
+                  "it; each column's state):", "", _list(seed_rule_lines(result), "No learned column."), ""]
     parts += ["## Missing", "", _list(result.missing, "Nothing missing."), ""]
     return "\n".join(parts)
+
+
+def seed_rule_lines(result: TableResult) -> list[str]:
+    """Per learned column of a seed-rule table: its seeds and why it stopped (or what it still needs)."""
+    seeds = {label: int(rows["seed"].nunique()) for label, rows in result.rows.items()}
+    decisions = decide(result.spec, result.significance, seeds, result.learned)
+    return [f"{label}: {d.seeds} seeds; " + (f"needs another seed ({d.reason})" if d.more else d.reason)
+            for label, d in decisions.items()]
 
 
 def table_latex(result: TableResult, prov: Provenance) -> str:

@@ -231,7 +231,7 @@ def build_metric(spec: TableSpec, column_rows: dict[str, pd.DataFrame], metric: 
     rows = list(rows_of(spec))
     stats = {label: aggregate(per_seed(frame, metric, spec.rows)) for label, frame in column_rows.items()}
     means = pd.DataFrame({label: s["mean"] for label, s in stats.items()})
-    expected = {label: len(spec.seeds) if learned[label] else 1 for label in stats}
+    expected = {label: spec.expected_seeds if learned[label] else 1 for label in stats}
     text = pd.DataFrame({label: [format_cell(*s.loc[r, ["mean", "std", "n_seeds"]], expected[label])
                                  for r in rows] for label, s in stats.items()}, index=rows)
     bold = best_mask(means, LOWER_IS_BETTER[metric])
@@ -334,7 +334,7 @@ def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned
     for column in spec.columns:
         rows = column_rows[column.label]
         present = set(rows["seed"])
-        absent = [s for s in spec.seeds if s not in present] if learned[column.label] else []
+        absent = [s for s in spec.seeds[:spec.expected_seeds] if s not in present] if learned[column.label] else []
         if not present:
             lines.append(f"{column.label}: no complete run ({' '.join(column.overrides) or 'the default run'})")
         elif absent:

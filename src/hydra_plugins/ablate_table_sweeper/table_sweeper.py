@@ -129,28 +129,42 @@ class TableSweeper(Sweeper):
             for job in jobs:  # composition errors before anything runs, as Hydra's basic sweeper does
                 self.hydra_context.config_loader.load_sweep_config(self.config, job)
         else:
-            jobs, what = self.table_jobs(table, combinations), "runs of the table"
-        sweep_dir = Path(self.config.hydra.sweep.dir)
-        sweep_dir.mkdir(parents=True, exist_ok=True)
-        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
-        size = self.max_batch_size or len(jobs) or 1
-        returns = [self.launcher.launch(jobs[start:start + size], initial_job_idx=start)
-                   for start in range(0, len(jobs), size)]
+            spec = self.table_spec(table)
+            if spec.seed_rule is not None:
+                return self.sweep_by_rule(spec, combinations)
+            jobs, what = self.table_jobs(spec, combinations), "runs of the table"
+        self.save_sweep_config()
+        returns = self.launch(jobs)
         raise_unless_finished(returns, what)
         return returns
 
-    def table_jobs(self, name: str, combinations: list[list[str]]) -> list[list[str]]:
-        """The override lists of every job, one per distinct run, in column order."""
+    def save_sweep_config(self) -> None:
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+
+    def launch(self, jobs: list[list[str]], first: int = 0) -> list[Sequence[JobReturn]]:
+        size = self.max_batch_size or len(jobs) or 1
+        return [self.launcher.launch(jobs[start:start + size], initial_job_idx=first + start)
+                for start in range(0, len(jobs), size)]
+
+    def table_spec(self, name: str):
         # Imported here: Hydra imports every plugin at start-up, keep that light.
         from ablate.config import ConfigError
-        from ablate.runs.identity import run_id
         from ablate.table_spec import table_spec
 
         try:  # checked as the report checks it, before anything runs
-            spec = table_spec(name, self.config)
+            return table_spec(name, self.config)
         except ConfigError as err:
             raise ConfigCompositionException(str(err)) from None
-        jobs, seen = [], {}
+
+    def table_runs(self, spec, combinations: list[list[str]], seeds_of=None) -> list[tuple[str, int, list[str], str, bool]]:
+        """(column label, seed, overrides, identity, learned) of every (column, seed) of the table:
+        ``seeds_of(column label)`` of each column (default the table's seeds), a classic column once."""
+        from ablate.config import ConfigError
+        from ablate.runs.identity import run_id
+
+        runs = []
         for combination in combinations:
             for column in spec.columns:
                 if column.external is not None:
@@ -158,21 +172,83 @@ class TableSweeper(Sweeper):
                              "label=%s; nothing to run", column.label, column.external)
                     continue
                 _refuse_clashes(combination, column)
-                for seed in spec.seeds:
+                for seed in (spec.seeds if seeds_of is None else seeds_of(column.label)):
                     job = [*combination, *column.overrides, f"seed={seed}"]
                     try:
                         cfg = self.hydra_context.config_loader.load_sweep_config(self.config, job)
                         identity = run_id(cfg)
                     except (HydraException, ConfigError) as err:
                         raise ConfigCompositionException(f"table column {column.label!r} ({' '.join(column.overrides)}): {err}") from None
-                    if identity in seen:
-                        log.info("column %r, seed %s: the same run as %s, launched once", column.label, seed, seen[identity])
-                    else:
-                        seen[identity] = f"column {column.label!r}, seed {seed}"
-                        jobs.append(job)
+                    runs.append((column.label, seed, job, identity, bool(cfg.learned)))
                     if not cfg.learned:
                         break  # a classic estimator has no seed: one run serves every seed
-        return jobs
+        return runs
+
+    def table_jobs(self, spec, combinations: list[list[str]]) -> list[list[str]]:
+        """The override lists of every job, one per distinct run, in column order."""
+        return _distinct(self.table_runs(spec, combinations))
+
+    def sweep_by_rule(self, spec, combinations: list[list[str]]) -> list[Sequence[JobReturn]]:
+        """A table whose seeds are a rule (table_spec.SeedRule), per combination of the command line's
+        sweeps: every learned column at the rule's minimum, then rounds that add one seed to the
+        columns whose comparisons are not settled (ablate.report.seed_rule), until none needs one."""
+        from ablate.report.seed_rule import decide
+        from ablate.report.tables import significance
+
+        self.save_sweep_config()
+        rule, returns, launched = spec.seed_rule, [], 0
+        log.info("table %s: %s", spec.name, rule.describe())
+        folders: dict[str, Path] = {}  # identity -> run folder, of every run launched so far
+        for combination in combinations:
+            counts = {column.label: rule.minimum for column in spec.columns if column.external is None}
+            for round_ in itertools.count(1):
+                runs = self.table_runs(spec, [combination], lambda label: range(counts[label]))
+                new = [run for run in runs if run[3] not in folders]
+                batch = self.launch(_distinct(new), launched)
+                launched += len(_distinct(new))
+                returns += batch
+                raise_unless_finished(batch, "runs of the table")
+                folders.update({identity: Path(_run_folder(result)) for identity, result in
+                                zip(dict.fromkeys(r[3] for r in new), (r for b in batch for r in b))})
+                rows, learned = _column_rows(runs, folders)
+                decisions = decide(spec, significance(spec, rows, learned), counts, learned)
+                more = {label: d for label, d in decisions.items() if d.more}
+                for label, decision in decisions.items():
+                    log.info("table %s, round %d: %s: %d seeds; %s", spec.name, round_, label, decision.seeds,
+                             f"another seed ({decision.reason})" if decision.more else decision.reason)
+                if not more:
+                    break
+                counts.update({label: d.target for label, d in more.items()})
+        return returns
+
+
+def _distinct(runs: list[tuple]) -> list[list[str]]:
+    """The overrides of each distinct run (by identity), in order; the repeats logged."""
+    jobs, seen = [], {}
+    for label, seed, job, identity, _ in runs:
+        if identity in seen:
+            log.info("column %r, seed %s: the same run as %s, launched once", label, seed, seen[identity])
+        else:
+            seen[identity] = f"column {label!r}, seed {seed}"
+            jobs.append(job)
+    return jobs
+
+
+def _column_rows(runs: list[tuple], folders: dict[str, Path]):
+    """(column label -> per-shape rows with their seed, column label -> learned) of launched runs,
+    read from their run folders as the report reads them (integrity-checked metrics only)."""
+    import pandas as pd
+
+    from ablate.runs.folder import read_state
+
+    frames: dict[str, list] = {}
+    learned: dict[str, bool] = {}
+    for label, seed, _, identity, is_learned in runs:
+        learned[label] = is_learned
+        metrics = read_state(folders[identity]).metrics
+        if metrics is not None:
+            frames.setdefault(label, []).append(metrics.assign(seed=seed))
+    return {label: pd.concat(frames[label], ignore_index=True) for label in frames}, learned
 
 
 def _refuse_clashes(arguments: list[str], column) -> None:
@@ -185,4 +261,5 @@ def _refuse_clashes(arguments: list[str], column) -> None:
         if key in typed:
             raise ConfigCompositionException(f"{key} is set by the table's column {column.label!r}; remove it from the command line")
     if "seed" in typed:
-        raise ConfigCompositionException("a table sweep runs the seeds in table.seeds; set table.seeds=[...] instead of seed")
+        raise ConfigCompositionException("a table sweep runs the seeds in table.seeds; set table.seeds=[...] (or a seed "
+                                         "rule, table.seeds={min: N, max: M}) instead of seed")
