@@ -101,4 +101,11 @@ def test_a_sweep_by_rule_adds_seeds_only_where_needed_and_resumes(small_data, tm
 
     again = command("ablate", *args)
     assert again.returncode == 0
-    assert (again.stdout + again.stderr).count("is complete") == 7  # 3 + 3 learned runs and the classic one
+    assert (again.stdout + again.stderr).count("is complete") == 7  # 3 + 3 learned runs and the classic one: none trained
+
+    # Elsewhere, with the report's results.csv as the known records: the same decisions, nothing trained.
+    elsewhere = tmp_path / "elsewhere"
+    known = command("ablate", *args[:-1], f"hydra.sweep.dir={elsewhere}", f"hydra.sweeper.known_results={out / 'results.csv'}")
+    assert known.returncode == 0, known.stderr
+    assert "round 2: full: 3 seeds; stopped at the maximum of 3" in known.stdout + known.stderr
+    assert not list(elsewhere.rglob(runs.SUMMARY))

@@ -4,3 +4,6 @@
 # (src/hydra_plugins/ablate_table_sweeper/).
 _target_: hydra_plugins.ablate_table_sweeper.table_sweeper.TableSweeper
 max_batch_size: null
+# A seed-rule table (table.seeds: {min, max, until}) reads the runs this results.csv records
+# instead of training them again (e.g. hydra.sweeper.known_results=reports/results.csv).
+known_results: null

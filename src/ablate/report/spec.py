@@ -105,9 +105,7 @@ class TableConfig:
                 _SELECTORS[key] = Selector({"external": column.external}, {
                     k: canonical(v) for k, v in flat_settings(inputs).items() if k != EXTERNAL_DIGEST})
             else:
-                choices = selected_choices(dict(cfg.hydra.runtime.choices))
-                inputs = identity_inputs(cfg)
-                _SELECTORS[key] = Selector(choices, {k: canonical(v) for k, v in flat_settings(inputs).items()})
+                _SELECTORS[key] = config_selector(cfg)
         return _SELECTORS[key]
 
     def _composed(self, overrides: list[str]):
@@ -116,6 +114,13 @@ class TableConfig:
             with self.session():
                 _COMPOSED[key] = self._compose(overrides, hydra=True)
         return _COMPOSED[key]
+
+
+def config_selector(cfg) -> Selector:
+    """What the runner records for the run of a composed config (with its Hydra node): the runs a
+    report takes for it, and the records a seed-rule sweep reads instead of training again."""
+    choices = selected_choices(dict(cfg.hydra.runtime.choices))
+    return Selector(choices, {k: canonical(v) for k, v in flat_settings(identity_inputs(cfg)).items()})
 
 
 # Composed configs and selectors, per process, keyed by the config files' state (TableConfig._files).

@@ -16,7 +16,7 @@ import itertools
 import logging
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import Override
@@ -105,9 +105,11 @@ class TableSweeper(Sweeper):
     the columns x seeds of the composed config's ``table``; without, the cartesian product of the
     command line's values. Either way the exit status is 1 if a run did not finish."""
 
-    def __init__(self, max_batch_size: int | None = None, params: dict[str, str] | None = None):
+    def __init__(self, max_batch_size: int | None = None, params: dict[str, str] | None = None,
+                 known_results: str | None = None):
         super().__init__()
         self.max_batch_size = max_batch_size
+        self.known_results = known_results
         self.params = params or {}
         self.config: DictConfig | None = None
         self.hydra_context: HydraContext | None = None
@@ -158,9 +160,9 @@ class TableSweeper(Sweeper):
         except ConfigError as err:
             raise ConfigCompositionException(str(err)) from None
 
-    def table_runs(self, spec, combinations: list[list[str]], seeds_of=None) -> list[tuple[str, int, list[str], str, bool]]:
-        """(column label, seed, overrides, identity, learned) of every (column, seed) of the table:
-        ``seeds_of(column label)`` of each column (default the table's seeds), a classic column once."""
+    def table_runs(self, spec, combinations: list[list[str]], seeds_of=None) -> list[TableRun]:
+        """Every (column, seed) of the table: ``seeds_of(column label)`` of each column (default the
+        table's seeds), a classic column once."""
         from ablate.config import ConfigError
         from ablate.runs.identity import run_id
 
@@ -179,7 +181,7 @@ class TableSweeper(Sweeper):
                         identity = run_id(cfg)
                     except (HydraException, ConfigError) as err:
                         raise ConfigCompositionException(f"table column {column.label!r} ({' '.join(column.overrides)}): {err}") from None
-                    runs.append((column.label, seed, job, identity, bool(cfg.learned)))
+                    runs.append(TableRun(column.label, seed, job, identity, bool(cfg.learned), cfg))
                     if not cfg.learned:
                         break  # a classic estimator has no seed: one run serves every seed
         return runs
@@ -191,26 +193,33 @@ class TableSweeper(Sweeper):
     def sweep_by_rule(self, spec, combinations: list[list[str]]) -> list[Sequence[JobReturn]]:
         """A table whose seeds are a rule (table_spec.SeedRule), per combination of the command line's
         sweeps: every learned column at the rule's minimum, then rounds that add one seed to the
-        columns whose comparisons are not settled (ablate.report.seed_rule), until none needs one."""
+        columns whose comparisons are not settled (ablate.report.seed_rule), until none needs one.
+        A run whose record is in ``known_results`` (a report's results.csv) is read from it, not
+        trained again: on another machine it would be another draw under the same settings."""
         from ablate.report.seed_rule import decide
         from ablate.report.tables import significance
 
         self.save_sweep_config()
         rule, returns, launched = spec.seed_rule, [], 0
+        known = _known_results(self.known_results)
         log.info("table %s: %s", spec.name, rule.describe())
-        folders: dict[str, Path] = {}  # identity -> run folder, of every run launched so far
+        rows_of: dict[str, object] = {}  # identity -> the run's per-shape rows, of every run read so far
         for combination in combinations:
             counts = {column.label: rule.minimum for column in spec.columns if column.external is None}
             for round_ in itertools.count(1):
                 runs = self.table_runs(spec, [combination], lambda label: range(counts[label]))
-                new = [run for run in runs if run[3] not in folders]
-                batch = self.launch(_distinct(new), launched)
-                launched += len(_distinct(new))
+                for run in runs:
+                    if run.identity not in rows_of and (recorded := _recorded(known, run)) is not None:
+                        rows_of[run.identity] = recorded
+                new = [run for run in runs if run.identity not in rows_of]
+                jobs = _distinct(new)
+                batch = self.launch(jobs, launched)
+                launched += len(jobs)
                 returns += batch
                 raise_unless_finished(batch, "runs of the table")
-                folders.update({identity: Path(_run_folder(result)) for identity, result in
-                                zip(dict.fromkeys(r[3] for r in new), (r for b in batch for r in b))})
-                rows, learned = _column_rows(runs, folders)
+                for identity, result in zip(dict.fromkeys(run.identity for run in new), (r for b in batch for r in b)):
+                    rows_of[identity] = _folder_rows(Path(_run_folder(result)))
+                rows, learned = _column_rows(runs, rows_of)
                 decisions = decide(spec, significance(spec, rows, learned), counts, learned)
                 more = {label: d for label, d in decisions.items() if d.more}
                 for label, decision in decisions.items():
@@ -222,32 +231,80 @@ class TableSweeper(Sweeper):
         return returns
 
 
-def _distinct(runs: list[tuple]) -> list[list[str]]:
+class TableRun(NamedTuple):
+    """One (column, seed) of a table sweep: its job's overrides, identity and composed config (a
+    NamedTuple: Hydra's plugin scan imports this module outside sys.modules, where a dataclass
+    cannot resolve its annotations)."""
+
+    label: str
+    seed: int
+    job: list[str]
+    identity: str
+    learned: bool
+    cfg: DictConfig
+
+
+def _distinct(runs: list[TableRun]) -> list[list[str]]:
     """The overrides of each distinct run (by identity), in order; the repeats logged."""
     jobs, seen = [], {}
-    for label, seed, job, identity, _ in runs:
-        if identity in seen:
-            log.info("column %r, seed %s: the same run as %s, launched once", label, seed, seen[identity])
+    for run in runs:
+        if run.identity in seen:
+            log.info("column %r, seed %s: the same run as %s, launched once", run.label, run.seed, seen[run.identity])
         else:
-            seen[identity] = f"column {label!r}, seed {seed}"
-            jobs.append(job)
+            seen[run.identity] = f"column {run.label!r}, seed {run.seed}"
+            jobs.append(run.job)
     return jobs
 
 
-def _column_rows(runs: list[tuple], folders: dict[str, Path]):
-    """(column label -> per-shape rows with their seed, column label -> learned) of launched runs,
-    read from their run folders as the report reads them (integrity-checked metrics only)."""
-    import pandas as pd
+def _known_results(path):
+    """The per-shape rows of a report's results.csv (None: no file given)."""
+    if path is None:
+        return None
+    from ablate.report.collect import read_results_csv
 
+    if not Path(path).is_file():
+        raise ConfigCompositionException(f"hydra.sweeper.known_results={path}: no such file; give a report's "
+                                         "results.csv (e.g. reports/results.csv) or null")
+    return read_results_csv(Path(path))[0]
+
+
+def _recorded(known, run: TableRun):
+    """The rows ``known`` holds for this run's recorded settings and seed (as the report selects
+    them), or None."""
+    if known is None:
+        return None
+    from ablate.report.spec import config_selector
+    from ablate.report.tables import matching
+
+    selector = config_selector(run.cfg)
+    keep = matching(known, selector)
+    if run.learned:
+        keep &= known["seed"] == run.seed
+    rows = known[keep]
+    if rows.empty:
+        return None
+    latest = rows.sort_values("finished")["run_dir"].iloc[-1]  # as the report keeps the latest of copies
+    return rows[rows["run_dir"] == latest]
+
+
+def _folder_rows(folder: Path):
+    """A launched run's per-shape rows, read as the report reads them (integrity-checked; None if not intact)."""
     from ablate.runs.folder import read_state
+
+    return read_state(folder).metrics
+
+
+def _column_rows(runs: list[TableRun], rows_of: dict):
+    """(column label -> per-shape rows with their seed, column label -> learned)."""
+    import pandas as pd
 
     frames: dict[str, list] = {}
     learned: dict[str, bool] = {}
-    for label, seed, _, identity, is_learned in runs:
-        learned[label] = is_learned
-        metrics = read_state(folders[identity]).metrics
-        if metrics is not None:
-            frames.setdefault(label, []).append(metrics.assign(seed=seed))
+    for run in runs:
+        learned[run.label] = run.learned
+        rows = rows_of.get(run.identity)
+        if rows is not None:
+            frames.setdefault(run.label, []).append(rows.assign(seed=run.seed))
     return {label: pd.concat(frames[label], ignore_index=True) for label in frames}, learned
 
 
