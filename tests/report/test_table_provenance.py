@@ -113,7 +113,10 @@ def test_columns_of_committed_runs_get_no_mark_and_no_footnote(runs, tmp_path):
     for name in ("table1", "table2", "table3"):
         for suffix in (".md", ".tex", ".csv"):
             text = (out / f"{name}{suffix}").read_text()
-            assert "†" not in text and "‡" not in text and "dagger" not in text and "footnotesize" not in text
+            assert "†" not in text and "‡" not in text and "dagger" not in text
+            # The one footnote left is the significance float's key to its columns.
+            floats = text.split("\\begin{table}")
+            assert all("significance (RMSE)" in part for part in floats if "footnotesize" in part)
     assert _header(out / "table1.md")[0] == "Ours 256"
 
 
