@@ -71,3 +71,18 @@ def test_choose_benchmark_picks_most_runs_and_says_so(tmp_path):
     unknown = pd.concat([status, pd.DataFrame([{"run_dir": "x", "status": "no summary"}])])
     assert len(filter_benchmark(unknown, "meshes", "cpu", keep_unknown=True)) == 3
     assert len(filter_benchmark(unknown, "meshes", "cpu")) == 2
+
+
+def test_a_results_csv_from_before_the_cpu_column_reads_with_the_cpu_not_recorded(tmp_path):
+    from ablate.report import build_report
+    from support import REPO
+
+    rows = pd.read_csv(REPO / "reports" / "results.csv", dtype=str, keep_default_na=False)
+    table3 = rows[rows["git_commit"].str.startswith("d46d50d") & (rows["experiment"] == "baseline")]
+    first = rows[rows["run_dir"].isin(table3["run_dir"].unique()[:2])].drop(columns=["cpu"])
+    first.to_csv(tmp_path / "old.csv", index=False)
+    report = build_report(None, tmp_path / "out", from_csv=tmp_path / "old.csv", tables=["table3"])
+    assert "> Run CPUs: not recorded (2 runs)" in (tmp_path / "out" / "table3.md").read_text()
+    columns = pd.read_csv(tmp_path / "out" / "results.csv").columns.tolist()
+    assert columns[columns.index("git_commit") + 1] == "cpu"
+    assert report.tables[0].used["cpu"].isna().all()

@@ -24,10 +24,14 @@ __all__ = ["METRICS", "SPLITS", "SPLIT_LABELS", "load_runs", "read_results_csv",
 # cut at a line boundary still shows which run lost rows.
 # data_id: the benchmark's settings without paths (ablate.runs.identity.benchmark_id), so that runs
 # on two variants of one data name are never pooled.
+# cpu: the CPU a run was trained on (its summary's machine.cpu): on another kind of CPU a rerun
+# of one setting and seed is another draw, not a copy (reports/notes.md).
 CONFIG_COLUMNS = (
     "run_dir", "experiment", "budget", "data", "data_id", "builder_version", "data_seed",
-    "seed", "config_hash", "git_commit", "finished", "run_shapes",
+    "seed", "config_hash", "git_commit", "cpu", "finished", "run_shapes",
 )
+# Columns a results.csv written before they existed lacks: read as empty.
+ADDED_COLUMNS = ("cpu",)
 RESULT_COLUMNS = (*CONFIG_COLUMNS, *SHAPE_COLUMNS)
 STATUS_COLUMNS = (*CONFIG_COLUMNS, "status", "error")
 # Between the config and the shape columns, a results frame holds one text column per recorded
@@ -38,7 +42,7 @@ STATUS_COLUMNS = (*CONFIG_COLUMNS, "status", "error")
 # value, "0.00125" is a split name, not a float, and a hash like "1234e567" is not a number.
 TEXT_COLUMNS = (
     "run_dir", "experiment", "budget", "data", "data_id", "builder_version",
-    "config_hash", "git_commit", "finished", "split", "shape",
+    "config_hash", "git_commit", "cpu", "finished", "split", "shape",
 )
 _RUN_MARKERS = (SUMMARY, METRICS_CSV, LAUNCH_DIR)
 
@@ -59,6 +63,9 @@ def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.Data
         frame = pd.read_csv(path, dtype=text, keep_default_na=False, na_values=[""])
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not a results table ({str(exc).strip()})") from None
+    for column in ADDED_COLUMNS:
+        if column in columns and column not in frame.columns:
+            frame.insert(list(columns).index(column), column, pd.Series(pd.NA, index=frame.index, dtype="str"))
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         raise ValueError(f"{path}: lacks columns {', '.join(missing)}")
@@ -81,6 +88,7 @@ def _config(summary: Summary | None, run_dir: str) -> dict:
         "seed": summary.seed,
         "config_hash": summary.config_hash,
         "git_commit": summary.git_commit,
+        "cpu": (summary.machine or {}).get("cpu"),
         "finished": summary.finished,
         "run_shapes": metrics.get("rows") if isinstance(metrics, dict) else None,
     }

@@ -86,8 +86,15 @@ def _commits(runs: pd.DataFrame) -> pd.Series:
 
 
 def _run_lines(runs: pd.DataFrame, counted: str) -> list[str]:
-    """The Seeds, Runs and Run commits lines of some runs (any rows of them)."""
-    return [f"Seeds: {_values(runs, 'seed')}", f"Runs: {counted}", f"Run commits: {_values(runs, 'git_commit')}"]
+    """The Seeds, Runs, Run commits and Run CPUs lines of some runs (any rows of them)."""
+    return [f"Seeds: {_values(runs, 'seed')}", f"Runs: {counted}", f"Run commits: {_values(runs, 'git_commit')}",
+            f"Run CPUs: {_cpus(runs)}"]
+
+
+def _cpus(runs: pd.DataFrame) -> str:
+    """'AMD EPYC (12 runs), not recorded (40 runs)': the CPUs some runs were trained on."""
+    cpus = runs.drop_duplicates("run_dir")["cpu"].astype("object").where(lambda c: c.notna() & (c != ""), "not recorded")
+    return ", ".join(f"{cpu} ({count} run{'s' if count > 1 else ''})" for cpu, count in cpus.value_counts().items()) or "none"
 
 
 def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: str | None
@@ -109,13 +116,13 @@ def provenance(results: pd.DataFrame, status: pd.DataFrame, source: str, note: s
 
 
 def table_provenance(prov: Provenance, result: TableResult) -> list[str]:
-    """The report's provenance lines, with Seeds, Runs and Run commits of the runs this table's
-    cells took: a two-seed table in a three-seed report says so."""
+    """The report's provenance lines, with Seeds, Runs, Run commits and Run CPUs of the runs this
+    table's cells took: a two-seed table in a three-seed report says so."""
     runs = result.used.drop_duplicates("run_dir")
     none = int(_commits(runs).eq("").sum())
     own = _run_lines(runs, f"{len(runs)} used by this table's cells")
     if none:
-        own[-1] += f" ({none} recorded no commit)"
+        own[2] += f" ({none} recorded no commit)"  # the Run commits line
     by_prefix = {line.split(": ", 1)[0]: line for line in own}
     return [by_prefix.get(line.split(": ", 1)[0], line) for line in prov.lines]
 

@@ -35,7 +35,7 @@ LOWER_IS_BETTER = {"rmse": True, "pgp5": False, "pgp10": False}
 METRIC_TITLES = {"rmse": "RMSE (degrees)", "pgp5": "PGP5 (%)", "pgp10": "PGP10 (%)"}
 # PGP is stored as a fraction; the tables show percent.
 METRIC_SCALE = {"rmse": 1.0, "pgp5": 100.0, "pgp10": 100.0}
-USED_COLUMNS = ["column", "run_dir", "seed", "git_commit"]
+USED_COLUMNS = ["column", "run_dir", "seed", "git_commit", "cpu"]
 # The gains (degrees) whose seeds-needed the significance rows give.
 NEEDED_FOR = (0.1, 0.2)
 SIGNIFICANCE_COLUMNS = ["column", "baseline", "seeds", "baseline_seeds", "gain_deg", "ci_low", "ci_high", "seed_std",
