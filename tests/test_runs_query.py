@@ -107,12 +107,12 @@ def test_diff_lists_the_differing_setting_and_the_paired_test(runs_dir):
     assert line.split() == ["datamodule.points_per_patch", "19", "31"]
     assert "datamodule.eval_points" not in text  # the same in both
     assert "Med noise (σ=0.006)" in text and "B−A" in text
-    test = next(line for line in text.splitlines() if line.startswith("paired test"))
+    test = next(line for line in text.splitlines() if line.startswith("consistency over shapes"))
     assert "60 shape pairs" in test and ("p = " in test or "n/a" in test)
     # A run against itself: every pair tied, so the test says nothing.
     assert "p n/a" in diff(runs_dir / "a", runs_dir / "a")
     failed = diff(runs_dir / "a", runs_dir / "c")
-    assert "B: no metrics: the run is failed" in failed and "paired test" not in failed
+    assert "B: no metrics: the run is failed" in failed and "consistency over shapes" not in failed
     assert next(line for line in failed.splitlines() if line.startswith("fit.order")).split() == ["fit.order", "—", "7"]
 
 
@@ -137,7 +137,7 @@ def test_cli_table_show_diff_and_errors(runs_dir, capsys):
     assert main(["show", "a", "--runs", str(runs_dir)]) == 0  # a run as the listing names it
     assert "Low noise (σ=0.00125)" in capsys.readouterr().out
     assert main(["--runs", str(runs_dir), "diff", str(runs_dir / "a"), "b"]) == 0
-    assert "paired test" in capsys.readouterr().out
+    assert "consistency over shapes" in capsys.readouterr().out
     (runs_dir.parent / "empty").mkdir(exist_ok=True)
     assert main(["--runs", str(runs_dir.parent / "empty"), "fit=pca"]) == 0
     assert capsys.readouterr().out.strip() == f"no runs matched fit=pca under {runs_dir.parent / 'empty'}"

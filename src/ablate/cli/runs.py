@@ -30,7 +30,7 @@ EXAMPLES = """examples:
   ablate runs selection=topk seed=0             filtered by a group choice or a setting
   ablate runs status=failed --format csv        also json, md; --runs DIR for another folder
   ablate runs show meshes/cpu/topk/r256-k50-o3-s0-34ef6b6657
-  ablate runs diff RUN_A RUN_B                  differing settings, metrics per split, paired test
+  ablate runs diff RUN_A RUN_B                  differing settings, metrics per split, consistency over shapes
 """
 
 

@@ -349,7 +349,9 @@ def missing_lines(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned
 
 def used_runs(column_rows: dict[str, pd.DataFrame]) -> pd.DataFrame:
     """One row per (column, run) of the runs the columns' cells take (``USED_COLUMNS``)."""
-    frames = [rows.drop_duplicates("run_dir").assign(column=label)[USED_COLUMNS] for label, rows in column_rows.items()]
+    # reindex: a frame from before a column existed (cpu) has it empty.
+    frames = [rows.drop_duplicates("run_dir").assign(column=label).reindex(columns=USED_COLUMNS)
+              for label, rows in column_rows.items()]
     return pd.concat(frames, ignore_index=True)
 
 

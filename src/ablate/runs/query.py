@@ -249,7 +249,9 @@ def diff(a: Path, b: Path) -> str:
             row += [_number(x, m), _number(y, m), delta]
         rows.append(row)
     lines += ["metrics (PGP in %):", text_table(header, rows, right=tuple(range(1, len(header)))), ""]
-    test = "paired test on per-shape RMSE (two-sided Wilcoxon signed-rank)"
+    # One run a side has no seed spread: the only test is whether the difference holds over these shapes.
+    test = ("consistency over shapes (two-sided Wilcoxon signed-rank on per-shape RMSE; not whether another "
+            "training would repeat it: compare seeds with ablate report)")
     if benchmark_id(sa.identity) != benchmark_id(sb.identity):
         return "\n".join([*lines, f"{test}: n/a (the runs are on different benchmarks: their shapes do not pair)"])
     shape_rmse = [s.metrics.set_index(["split", "shape"])["rmse"] for s in states.values()]
