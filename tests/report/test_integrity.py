@@ -74,14 +74,15 @@ def test_a_truncated_results_csv_is_refused_or_its_partial_run_flagged(tmp_path,
 
     for keep, runs_left in ((len(lines) - 3, 2), (9, 1)):  # at a line boundary, in the second run or the only one
         cut.write_text("".join(lines[:keep]))
-        assert main(["--from-csv", str(cut), "--out", str(tmp_path / "b"), "--table", "table3"]) == 1
+        out = tmp_path / f"b{keep}"  # a folder each: a report never replaces one of more runs
+        assert main(["--from-csv", str(cut), "--out", str(out), "--table", "table3"]) == 1
         printed = capsys.readouterr()
         shortened = "meshes/cpu/baseline/r256-s1" if runs_left == 2 else "meshes/cpu/baseline/r256-s0"
         assert f"{shortened}: malformed: " in printed.out and "but its run_shapes column says 12" in printed.out
         if runs_left == 2:
-            assert table3_cell(tmp_path / "b")["n_seeds"] == 1
+            assert table3_cell(out)["n_seeds"] == 1
         else:
-            assert table3_cell(tmp_path / "b", row="None")["n_seeds"] == 0  # nothing from the partial run
+            assert table3_cell(out, row="None")["n_seeds"] == 0  # nothing from the partial run
 
     cut.write_text(lines[0])  # only the header is left
     assert main(["--from-csv", str(cut), "--out", str(tmp_path / "h"), "--table", "table3"]) == 2

@@ -195,3 +195,19 @@ def test_runs_from_two_places_make_one_report(tmp_path, capsys):
         assert main(["--runs", str(split), "--runs", str(nested), "--out", str(tmp_path / "d"), *two]) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith(f"error: --runs {nested} is ") and "would be read twice" in err
+
+
+def test_a_report_never_replaces_one_built_from_runs_it_lacks(report, tmp_path):
+    """Two toy runs reported into a folder holding a report of more runs: refused, one line, nothing
+    written; the same or more runs, or --replace, write."""
+    out = tmp_path / "reports"
+    shutil.copytree(report.files[0].parent, out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    rows = pd.read_csv(out / "results.csv", dtype=str, keep_default_na=False)
+    few = rows[rows["run_dir"] == rows["run_dir"].iloc[0]]
+    few.to_csv(tmp_path / "few.csv", index=False)
+    assert main(["--from-csv", str(tmp_path / "few.csv"), "--out", str(out)]) == 2
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert main(["--from-csv", str(out / "results.csv"), "--out", str(out)]) == 0  # the same runs: rebuilt
+    assert main(["--from-csv", str(tmp_path / "few.csv"), "--out", str(out), "--replace"]) == 0
+    assert pd.read_csv(out / "results.csv")["run_dir"].nunique() == 1

@@ -15,7 +15,7 @@ from pathlib import Path
 from ablate.cli import guarded
 
 EXAMPLES = """examples:
-  ablate report                                      every table from the run folders under runs/
+  ablate report --out my_report                      every table from the run folders under runs/, into my_report/
   ablate report --runs runs --data meshes --budget cpu --table table3 --out /tmp/report
   ablate report --from-csv reports/results.csv --out /tmp/report   the tables again from a report's results
   ablate report --runs runs --runs ../elsewhere/runs --out /tmp/report   runs trained in two places, as one
@@ -40,6 +40,8 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     parser.add_argument("--data", default=None, help="benchmark name (data.name) to report")
     parser.add_argument("--budget", default=None, help="budget name to report")
+    parser.add_argument("--replace", action="store_true",
+                        help="write over a report in --out built from runs this one lacks (refused otherwise)")
     parser.add_argument("--claims", type=Path, default=None,
                         help="a claims file checked against the tables into claims.md (default: claims.yaml in --out)")
     return parser
@@ -70,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--out {args.out}: {protected}; give --out a folder outside it")
         try:
             report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
-                                  args.config_dir, args.override, args.note, args.claims)
+                                  args.config_dir, args.override, args.note, args.claims, args.replace)
         except pd.errors.ParserError as exc:  # an unusable results.csv
             raise ValueError(str(exc)) from None
         print(report.summary())

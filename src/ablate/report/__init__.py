@@ -115,10 +115,29 @@ def write_claims(built: list[TableResult], path: Path, out: Path) -> list[Path]:
     return paths
 
 
+def _refuse_clobbering(out: Path, results: pd.DataFrame) -> None:
+    """A report folder is written again only by a report of the same runs or more: one that would
+    drop runs from its results.csv (another project's two toy runs over the committed tables) is
+    refused, as is a folder whose results.csv cannot be read."""
+    previous = out / "results.csv"
+    if not previous.is_file():
+        return
+    try:
+        before = set(read_results_csv(previous)[1]["run_dir"])
+    except (ValueError, pd.errors.ParserError) as err:
+        raise ValueError(f"--out {out}: holds a results.csv that cannot be read ({str(err).splitlines()[0]}); give "
+                         "--out a new folder, or --replace to write over it") from None
+    lost = before - set(results["run_dir"])
+    if lost:
+        raise ValueError(f"--out {out}: holds a report of {len(before)} runs that this one would replace, losing "
+                         f"{len(lost)} of them (e.g. {sorted(lost)[0]}); give --out a new folder, add the old runs "
+                         f"(--from-csv {previous}), or --replace to write over it on purpose")
+
+
 def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | None = None, budget: str | None = None,
                  from_csv: Path | None = None, tables: list[str] | None = None,
                  config_dirs: list[Path] = (), overrides: list[str] = (), note: str | None = None,
-                 claims: Path | None = None) -> Report:
+                 claims: Path | None = None, replace: bool = False) -> Report:
     """Read the runs (and/or a results.csv), build the tables and write all report files.
 
     runs_dir: a folder of run folders, or several (read as one);
@@ -126,7 +145,8 @@ def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | 
     config_dirs: added to Hydra's search path (a user's own tables and components);
     overrides: applied to every column's config (as they were to the sweep's command line);
     note: a line for the provenance (e.g. where the runs come from);
-    claims: a claims file (default: ``claims.yaml`` in ``out``, if there): claims.md and claims.csv.
+    claims: a claims file (default: ``claims.yaml`` in ``out``, if there): claims.md and claims.csv;
+    replace: write over a report in ``out`` built from runs this one lacks (refused otherwise).
     """
     if runs_dir is None and from_csv is None:
         runs_dir = Path("runs")
@@ -156,6 +176,8 @@ def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | 
     if overrides:
         note = "; ".join(n for n in (note, f"every column composed with {' '.join(overrides)}") if n)
     out = Path(out)
+    if not replace:
+        _refuse_clobbering(out, results)
     out.mkdir(parents=True, exist_ok=True)
     prov = provenance(results, status, source, note)
     files = [path for result in built for path in (*write_table(result, prov, out), *write_figure(result, out))]
