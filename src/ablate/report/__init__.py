@@ -120,7 +120,7 @@ def _refuse_clobbering(out: Path, results: pd.DataFrame) -> None:
     drop runs from its results.csv (another project's two toy runs over the committed tables) is
     refused, as is a folder whose results.csv cannot be read."""
     previous = out / "results.csv"
-    if not previous.is_file():
+    if not previous.is_file() or len(previous.read_bytes().splitlines()) <= 1:  # none, or a report of no runs
         return
     try:
         before = set(read_results_csv(previous)[1]["run_dir"])
