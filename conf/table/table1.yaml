@@ -11,7 +11,7 @@
 # splits, then the Average). `references`: the paper's columns that have no run of ours.
 table:
   title: "Table 1: comparison with classic estimators"
-  seeds: [0, 1]
+  seeds: [0, 1, 2, 3, 4]
   columns:
     - {label: Ours 256, overrides: [+experiment=full, points_per_patch=256, k=50],
        paper: [5.33, 9.21, 16.95, 23.19, 6.16, 6.28, 11.18]}

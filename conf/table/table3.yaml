@@ -4,7 +4,7 @@
 # The paper prints "256 +update+top-k" Stripes as 6.29 here and 6.28 in Table 1: each keeps its own.
 table:
   title: "Table 3: ablation (top-k with k=50 for r=256, k=100 for r=512)"
-  seeds: [0, 1, 2]
+  seeds: [0, 1, 2, 3, 4]
   improvement_row: true
   columns:
     - {label: 256 baseline, overrides: [+experiment=baseline, points_per_patch=256],

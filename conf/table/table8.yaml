@@ -7,7 +7,7 @@
 # paper's method (update + top-k) are the anchors. Columns as in table1.yaml.
 table:
   title: "Table 8: the learned families with top-k and the update (r=256, against DeepFit)"
-  seeds: [0, 1]
+  seeds: [0, 1, 2, 3, 4]
   improvement_row: true
   columns:
     - {label: DeepFit, overrides: [+experiment=baseline]}

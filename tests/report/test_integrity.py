@@ -46,7 +46,7 @@ def test_a_corrupted_metrics_file_is_flagged_and_not_averaged(tmp_path, capsys, 
     assert "meshes/cpu/baseline/r256-s1: malformed" in printed.out and "1 run(s) left out" in printed.err
     cell = table3_cell(tmp_path / "out")
     assert cell["n_seeds"] == 1 and cell["mean"] == pytest.approx(10.0)  # seed 0 only, and said so
-    assert f"{COLUMN}: seed(s) 1, 2 missing" in (tmp_path / "out" / "README.md").read_text()
+    assert f"{COLUMN}: seed(s) 1, 2, 3, 4 missing" in (tmp_path / "out" / "README.md").read_text()
 
 
 def test_a_run_without_a_split_is_listed(tmp_path):

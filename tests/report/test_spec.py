@@ -21,7 +21,7 @@ def test_the_shipped_tables_parse():
     config = TableConfig()
     assert config.names() == ["table1", "table2", "table3", "table4", "table5", "table6", "table7", "table8"]
     table3 = config.table("table3")
-    assert table3.seeds == (0, 1, 2) and table3.improvement_row
+    assert table3.seeds == (0, 1, 2, 3, 4) and table3.improvement_row
     assert [c.baseline for c in table3.columns][:2] == [None, "256 baseline"]
     assert config.table("table1").references[0].label == "HoughCNN"
 

@@ -65,8 +65,8 @@ def test_a_two_seed_table_states_its_own_seeds_runs_and_commits(built):
     assert "> Run commits: c0ffee (1 recorded no commit)  " in md
     assert {"% Seeds: 0, 1", "% Runs: 4 used by this table's cells"} <= set(_lines(out / "table2.tex"))
     assert "> Seeds: 0, 1, 2  " in _lines(out / "table3.md")
-    # Table 1's classic columns are seed 0 only; its measured DeepFit column brings seed 1.
-    assert "> Seeds: 0, 1  " in _lines(out / "table1.md")
+    # Table 1 (seeds 0-4) takes the seed-2 run Table 3 shares with it; its classic columns are seed 0 only.
+    assert "> Seeds: 0, 1, 2  " in _lines(out / "table1.md")
     # The README keeps the whole report's lines.
     readme = _lines(out / "README.md")
     assert {"- Seeds: 0, 1, 2", "- Runs: 8 complete of 8 run folders", "- Run commits: c0ffee, c0ffee+dirty"} <= set(readme)

@@ -37,11 +37,12 @@ def test_cell_format():
 
 def test_mean_std_over_seeds_and_single_seed(report):
     rmse = _table(report, "table1").metrics["rmse"].text
-    assert rmse.loc["None", "Ours 256"] == "15.00 ± 1.41"
-    assert rmse.loc[AVERAGE, "Ours 256"] == "15.00 ± 1.41"
+    # Two of Table 1's five seeds: the mean and std of the two, marked partial.
+    assert rmse.loc["None", "Ours 256"] == "15.00 ± 1.41*"
+    assert rmse.loc[AVERAGE, "Ours 256"] == "15.00 ± 1.41*"
     assert rmse.loc["Stripes", "PCA small"] == "19.00"
     pgp = _table(report, "table1").metrics["pgp5"].text
-    assert pgp.loc["None", "Ours 256"] == "60.00 ± 0.00"  # percent
+    assert pgp.loc["None", "Ours 256"] == "60.00 ± 0.00*"  # percent
     assert pgp.loc["None", "PCA small"] == "30.00"
 
 
