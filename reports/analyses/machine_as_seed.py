@@ -1,7 +1,7 @@
 """Does the machine act as part of a training seed's randomness? Table 3 trained twice, on two CPUs.
 
-Table 3's 24 runs were trained on an Intel VM (reports/results.csv) and again, same settings and
-seeds, on an AMD EPYC VM (reports/reruns/results.csv). Per column, the two machines' seeds are
+Table 3's seeds 0-2 were trained on an Intel VM (reports/results.csv's Intel rows) and again, same
+settings and seeds, on an AMD EPYC VM (reports/reruns/results.csv). Per column, the two machines' seeds are
 compared with the tables' own test (ablate.core.statistics: the hierarchical-bootstrap interval and
 Welch's t on per-seed Averages). If the machine were no more than another draw of the seed, the
 differences would sit inside the seed spread (p roughly uniform over the columns) and a seed's two
@@ -33,13 +33,18 @@ CONCLUSION = ("So a rerun on another CPU is another draw of the seed: runs from 
 SOURCES = {"Intel": REPORTS / "results.csv", "AMD": REPORTS / "reruns" / "results.csv"}
 
 
-def table3(results_csv: Path):
+def table3(results_csv: Path, cpu: str):
+    """Table 3 of the runs a results.csv records as trained on a CPU whose name starts with ``cpu``."""
+    rows = pd.read_csv(results_csv, dtype=str, keep_default_na=False)
     with tempfile.TemporaryDirectory() as out:
-        return build_report(None, Path(out), from_csv=results_csv, tables=["table3"], data="meshes", budget="cpu").tables[0]
+        mine = Path(out) / "results.csv"
+        rows[rows["cpu"].str.startswith(cpu)].to_csv(mine, index=False)
+        return build_report(None, Path(out) / "report", from_csv=mine, tables=["table3"], data="meshes",
+                            budget="cpu").tables[0]
 
 
 def analyse() -> str:
-    built = {machine: table3(path) for machine, path in SOURCES.items()}
+    built = {machine: table3(path, machine) for machine, path in SOURCES.items()}
     spec = built["Intel"].spec
     rows, differences, within = [], [], []
     for column in (c.label for c in spec.columns):
