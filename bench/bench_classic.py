@@ -10,7 +10,7 @@ For each method (jet of order 2, PCA) it times, interleaved, ``--repeats`` runs 
   on a Point_set_3 read once beforehand (CGAL's own kd-tree build and queries are inside the call;
   copying its normals back to Python is not timed). The PyPI build runs them in parallel: the
   printed CPU / wall ratio shows how many cores each side kept busy;
-* ours: ``ablate.classic.estimate_normals`` (KD-tree build, (k + 1)-NN neighbourhoods, the fit,
+* ours: ``ablate.pipeline.classic.estimate_normals`` (KD-tree build, (k + 1)-NN neighbourhoods, the fit,
   rotation back), with ``--threads`` torch threads; the KD-tree queries use every core.
 OMP_WAIT_POLICY defaults to PASSIVE (see below). It prints min and median wall times, the ratio
 ours / CGAL of the minima, and the angular agreement of the two sets of normals (unoriented,
@@ -32,7 +32,7 @@ import numpy as np
 import torch
 import CGAL.CGAL_Point_set_3 as cgal_ps3
 import CGAL.CGAL_Point_set_processing_3 as cgal_psp3
-from ablate.classic import estimate_normals
+from ablate.pipeline.classic import estimate_normals
 
 
 def ours(points: np.ndarray, method: str, k: int) -> np.ndarray:

@@ -24,7 +24,7 @@ import pykdtree.kdtree as pykdtree
 import torch
 from scipy.spatial import cKDTree
 
-from ablate.data.patches import morton_order
+from ablate.geometry.knn import morton_order
 from ablate.data.pcpnet import read_shape
 from ablate.geometry.pca import map_chunks, pca_frame, pca_normals, weighted_covariance
 from timing import wall_times

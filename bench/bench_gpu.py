@@ -17,10 +17,11 @@ import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 
-from ablate.config import CONF_DIR
-from ablate.resolvers import register_resolvers
-from ablate.data.patches import PatchExtractor, make_patches, nearest_neighbors
-from ablate.lit import NormalEstimationModule
+from ablate.core.config import CONF_DIR
+from ablate.runs.resolvers import register_resolvers
+from ablate.data.patches import PatchExtractor, make_patches
+from ablate.geometry.knn import nearest_neighbors
+from ablate.model.lit import NormalEstimationModule
 from timing import wall_times
 
 

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ablate.data.patches import PatchExtractor, make_patches, nearest_neighbors
+from ablate.data.patches import PatchExtractor, make_patches
+from ablate.geometry.knn import nearest_neighbors
 from ablate.data.pcpnet import read_shape
 from timing import wall_times
 

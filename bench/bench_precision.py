@@ -28,9 +28,9 @@ import torch
 
 from ablate.data.clouds import read_cloud
 from ablate.data.pcpnet import parse_table
-from ablate.evaluation import angle_errors, shape_metrics
-from ablate.predict import learned_normals
-from ablate.runs.trained import load_run
+from ablate.core.metrics import angle_errors, shape_metrics
+from ablate.pipeline.predict import learned_normals
+from ablate.pipeline.trained import load_run
 from timing import wall_times
 
 PRECISIONS = ("32", "bf16")

@@ -31,10 +31,10 @@ prepare_process()  # first, as the CLI does: OpenMP's wait policy before torch l
 import numpy as np
 import torch
 
-from ablate.classic import estimate_normals
+from ablate.pipeline.classic import estimate_normals
 from ablate.data.clouds import read_cloud
-from ablate.predict import learned_normals
-from ablate.runs.trained import load_run
+from ablate.pipeline.predict import learned_normals
+from ablate.pipeline.trained import load_run
 from timing import wall_times
 
 

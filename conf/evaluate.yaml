@@ -1,4 +1,4 @@
-# `ablate evaluate run=RUN_DIR data=pcpnet data.root=DIR` (also python -m ablate.evaluate): a
+# `ablate evaluate run=RUN_DIR data=pcpnet data.root=DIR` (also python -m ablate.pipeline.evaluate): a
 # trained run on another benchmark, without training, into a run folder of its own; or
 # `ablate evaluate normals_dir=... label=NAME budget_name=cpu data=...`: another method's results.
 defaults:

@@ -1,4 +1,4 @@
-# `ablate predict run=RUN_DIR input=FILE output=FILE` (also python -m ablate.predict): a normal
+# `ablate predict run=RUN_DIR input=FILE output=FILE` (also python -m ablate.pipeline.predict): a normal
 # for every point of any cloud, from a trained run folder or, with no run, a classic method.
 run: null          # a complete run folder (its resolved_config.yaml and checkpoints/last.ckpt)
 input: ???         # .xyz .pts .ply .npy .npz .las .laz (ablate/data/clouds.py)

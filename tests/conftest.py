@@ -10,7 +10,7 @@ from pathlib import Path
 # The tests run torch in their own processes as well as through the CLI, which sets this
 # (ablate.cli.prepare_process): OpenMP workers that sleep rather than spin while waiting. With
 # pytest's two workers on two cores, spinning ones steal the cores from each other (measured:
-# tests/test_experiment.py and tests/test_faults.py together 266 s, 139 s with this). It must
+# tests/pipeline/test_train.py and test_faults.py together 266 s, 139 s with this). It must
 # be set before torch loads OpenMP, so before any test module imports torch.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 

@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 from hydra import compose, initialize_config_dir
-from omegaconf import open_dict
+from omegaconf import OmegaConf, open_dict
 
-from ablate.resolvers import register_resolvers
+from ablate.runs.resolvers import register_resolvers
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"  # the read-only material beside the checkout (paper, data)
@@ -41,7 +41,7 @@ def compose_run(overrides: list[str]):
 
 def run(overrides: list[str], run_dir: Path):
     """`python -m ablate OVERRIDES` into ``run_dir``, in this process: its summary, or None if skipped."""
-    from ablate.experiment import run_experiment
+    from ablate.pipeline.train import run_experiment
 
     cfg, choices = compose_run(overrides)
     return run_experiment(cfg, run_dir, choices)
@@ -71,3 +71,10 @@ def build_procedural(*overrides: str) -> Path:
     from ablate.data.benchmark import ensure_benchmark
 
     return ensure_benchmark(compose_config(["data.progress=false", *overrides]).data)
+
+
+def predict_cfg(**values):
+    """conf/predict.yaml as ``ablate predict`` composes it (a classic PCA by default), with ``values`` set."""
+    base = OmegaConf.load(REPO / "conf" / "predict.yaml")
+    del base["defaults"], base["hydra"]
+    return OmegaConf.merge(base, {"method": "pca", **values})

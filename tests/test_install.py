@@ -41,7 +41,7 @@ def test_wheel_installed_elsewhere_runs_the_console_script(tiny_data, tmp_path):
     elsewhere.mkdir()
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     script = env_dir / "bin" / "ablate"
-    found = subprocess.run([str(python), "-c", "import ablate, ablate.config as c; print(ablate.__file__, c.CONF_DIR)"],
+    found = subprocess.run([str(python), "-c", "import ablate, ablate.core.config as c; print(ablate.__file__, c.CONF_DIR)"],
                            cwd=elsewhere, capture_output=True, text=True, env=env, check=True).stdout
     assert str(env_dir) in found and str(REPO) not in found  # the installed copy, not the checkout
     overview = subprocess.run([str(script), "--help"], cwd=elsewhere, capture_output=True, text=True, env=env).stdout

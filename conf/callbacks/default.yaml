@@ -4,5 +4,5 @@
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: epoch
-progress:     # a log line per epoch: loss, validation RMSE, time per epoch, time left (ablate/progress.py)
-  _target_: ablate.progress.EpochProgress
+progress:     # a log line per epoch: loss, validation RMSE, time per epoch, time left (ablate/pipeline/progress.py)
+  _target_: ablate.pipeline.progress.EpochProgress

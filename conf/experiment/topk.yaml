@@ -3,5 +3,5 @@
 defaults:
   - override /selection: topk
 name: topk
-k: ${paper_k:${points_per_patch}}   # the paper's k: 50 at r = 256, 100 at r = 512 (ablate.resolvers.paper_k)
+k: ${paper_k:${points_per_patch}}   # the paper's k: 50 at r = 256, 100 at r = 512 (ablate.runs.resolvers.paper_k)
 run_name: r${points_per_patch}-k${k}-o${jet_order}-s${seed}

@@ -5,7 +5,7 @@
 # parallel sweep log at once; force=true clears a run folder, not its earlier record here.
 # logger.mlflow.tracking_uri=URL logs to a server instead.
 mlflow:
-  _target_: ablate.tracking.MLFlowLogger
+  _target_: ablate.pipeline.tracking.MLFlowLogger
   experiment_name: ablate
   run_name: ${name}-${run_name}
   tracking_uri: sqlite:///runs/mlflow.db

@@ -2,7 +2,7 @@
 # Table 5 (not in the paper): one component at a time against DeepFit at r = 256: uniform weights
 # from the same backbone, the point update's neighbourhood m, and top-k (k = 50) at test time only
 # against top-k in training and test (the paper's Fig. 4 claim). Columns as in table1.yaml.
-# Its seeds are a rule (table_spec.SeedRule): two at least, then one more per round to each column
+# Its seeds are a rule (ablate.report.table_file.SeedRule): two at least, then one more per round to each column
 # whose gain over DeepFit is not yet settled in sign, up to five.
 table:
   title: "Table 5: components one at a time (r=256, against DeepFit)"

@@ -14,9 +14,8 @@ empty, with the model name the AMD runs' summaries record; rows that have one ke
 import sys
 from pathlib import Path
 
-import pandas as pd
 
-from ablate.report.collect import read_table
+from ablate.runs.catalogue import read_table
 
 INTEL, AMD = "Intel (Sapphire Rapids class)", "AMD EPYC"
 LAST_INTEL_DAY, FIRST_AMD_DAY = "2026-12-16", "2026-12-18"

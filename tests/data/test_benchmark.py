@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from ablate.data.benchmark import BUILD_LOCK, BUILDER_VERSION, MARKER, PARTIAL, BenchmarkConfigError, ensure_benchmark
-from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, check_benchmark, read_shape, read_shape_list
+from ablate.core.splits import TEST_LISTS
+from ablate.data.pcpnet import TRAIN_LIST, VALIDATION_LIST, check_benchmark, read_shape, read_shape_list
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -23,10 +24,10 @@ def test_lists_and_variants(tiny_benchmark):
     train = read_shape_list(tiny_benchmark, TRAIN_LIST)
     assert train[:4] == ["box", "box_noise_white_1.00e-02", "box_noise_white_5.00e-02", "box_noise_white_1.00e-01"]
     assert len(train) == 8
-    assert read_shape_list(tiny_benchmark, SPLITS["None"]) == ["octahedron", "ellipsoid", "sphere_analytic"]
-    assert read_shape_list(tiny_benchmark, SPLITS["0.012"])[-1] == "sphere_analytic_noise_white_1.00e-01"
-    assert read_shape_list(tiny_benchmark, SPLITS["Gradient"]) == ["octahedron_ddist_minmax", "ellipsoid_ddist_minmax"]
-    assert read_shape_list(tiny_benchmark, SPLITS["Stripes"]) == [
+    assert read_shape_list(tiny_benchmark, TEST_LISTS["None"]) == ["octahedron", "ellipsoid", "sphere_analytic"]
+    assert read_shape_list(tiny_benchmark, TEST_LISTS["0.012"])[-1] == "sphere_analytic_noise_white_1.00e-01"
+    assert read_shape_list(tiny_benchmark, TEST_LISTS["Gradient"]) == ["octahedron_ddist_minmax", "ellipsoid_ddist_minmax"]
+    assert read_shape_list(tiny_benchmark, TEST_LISTS["Stripes"]) == [
         "octahedron_ddist_minmax_layers",
         "ellipsoid_ddist_minmax_layers",
     ]

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from ablate.data.datamodule import PatchDataModule
-from ablate.data.pcpnet import SPLITS
+from ablate.core.splits import SPLITS
 
 
 @pytest.fixture

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from ablate.data.patches import _SMALL_K, PatchExtractor, make_patches, morton_order, nearest_neighbors, to_world
+from ablate.data.patches import _SMALL_K, PatchExtractor, make_patches
+from ablate.geometry.frames import to_world
+from ablate.geometry.knn import morton_order, nearest_neighbors
 
 
 @pytest.fixture
@@ -74,7 +76,7 @@ def test_device_knn_gives_the_kd_trees_patches(cloud, r, monkeypatch):
     extractor = PatchExtractor(cloud)
     query = np.random.default_rng(2).choice(len(cloud), 40, replace=False)
     kd = extractor.extract(query, r)
-    monkeypatch.setattr("ablate.data.patches._DISTANCE_BLOCK", 7 * len(cloud))  # blocks of 7 queries
+    monkeypatch.setattr("ablate.geometry.knn._DISTANCE_BLOCK", 7 * len(cloud))  # blocks of 7 queries
     idx, dist = nearest_neighbors(torch.from_numpy(cloud), torch.from_numpy(query), r)
     assert torch.equal(idx, kd.neighbor_idx)  # random points: no ties
     np.testing.assert_allclose(dist.numpy(), extractor.neighbors(query, r)[1], rtol=1e-12)

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ablate.core.splits import TEST_LISTS
 from ablate.data.pcpnet import (
-    SPLITS,
     TRAIN_LIST,
     PCPNetFormatError,
     PointCloud,
@@ -160,12 +160,12 @@ def test_check_benchmark(tmp_path, tiny_benchmark):
     copy = tmp_path / "copy"
     shutil.copytree(tiny_benchmark, copy)
     check_benchmark(copy)
-    (copy / SPLITS["Stripes"]).unlink()
+    (copy / TEST_LISTS["Stripes"]).unlink()
     (copy / TRAIN_LIST).unlink()
     with pytest.raises(PCPNetFormatError) as err:
         check_benchmark(copy)
     message = str(err.value)
-    assert "\n" not in message and SPLITS["Stripes"] in message and TRAIN_LIST in message
+    assert "\n" not in message and TEST_LISTS["Stripes"] in message and TRAIN_LIST in message
 
 
 @pytest.mark.parametrize("text, ncols, dtype", [

@@ -7,7 +7,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
-from ablate.resolvers import register_resolvers
+from ablate.runs.resolvers import register_resolvers
 from ablate.model import DeepFitLoss, NormalEstimator, build_estimator
 from ablate.model.fit import PCAFitter
 
@@ -76,7 +76,7 @@ def test_classic_experiments_have_no_backbone(experiment, quadric_patches):
 
 
 def test_compile_compiles_the_backbone_in_place_and_keeps_checkpoint_names():
-    from ablate.lit import NormalEstimationModule
+    from ablate.model.lit import NormalEstimationModule
 
     plain = NormalEstimationModule.from_config(composed(["budget=smoke"]))
     compiled = NormalEstimationModule.from_config(composed(["budget=smoke", "compile=true"]))

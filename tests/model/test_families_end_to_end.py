@@ -9,8 +9,8 @@ from omegaconf import OmegaConf
 
 from ablate import runs
 from ablate.model import build_estimator
-from ablate.predict import predict
-from ablate.report.spec import TableConfig
+from ablate.pipeline.predict import predict
+from ablate.report.selectors import TableConfig
 from support import REPO, compose_config, run
 
 CHOICES = {
@@ -28,13 +28,13 @@ def test_a_smoke_run_of_each_family_is_complete_and_predicts_its_own_normals(exp
     assert np.isfinite(summary.average["rmse"]) and (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()
     root = next(o.split("=", 1)[1] for o in tiny_data if o.startswith("data.root="))
     name = "octahedron_noise_white_1.00e-02"
-    cfg = OmegaConf.load(REPO / "conf" / "predict.yaml")  # as tests/test_predict.py composes it
+    cfg = OmegaConf.load(REPO / "conf" / "predict.yaml")  # as tests/pipeline/test_predict.py composes it
     del cfg["defaults"], cfg["hydra"]
     _, normals, _ = predict(OmegaConf.merge(cfg, {"run": str(tmp_path / "run"), "input": f"{root}/{name}.xyz",
                                                   "output": str(tmp_path / "n.npy")}))
     index = np.loadtxt(tmp_path / "run" / runs.NORMALS_DIR / f"{name}.pidx", dtype=np.int64)
     evaluated = np.loadtxt(tmp_path / "run" / runs.NORMALS_DIR / f"{name}.normals")
-    np.testing.assert_allclose(normals[index], evaluated, atol=2e-5)  # as tests/test_predict.py
+    np.testing.assert_allclose(normals[index], evaluated, atol=2e-5)  # as tests/pipeline/test_predict.py
 
 
 @pytest.mark.parametrize(("experiment", "differ"), [

@@ -3,8 +3,8 @@
 import pytest
 import torch
 
-from ablate.classic import classic_estimator
-from ablate.config import ConfigError
+from ablate.pipeline.classic import classic_estimator
+from ablate.core.config import ConfigError
 from ablate.model import DeepFitWeighting, NoSelection, NormalEstimator, NoUpdate, PointNetBackbone, UniformWeighting
 from ablate.model.fit import PCAFitter
 from ablate.model.iterative import IterativePCAFitter, local_normals

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ablate.config import ConfigError
+from ablate.core.config import ConfigError
 from ablate.core.statistics import Comparison
 from ablate.report import build_report
 from ablate.report.claims import quote, read_claims, verdict

@@ -12,12 +12,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ablate.config import ConfigError
-from ablate.data.pcpnet import SPLIT_LABELS
+from ablate.core.config import ConfigError
+from ablate.core.splits import SPLIT_LABELS
 from ablate.report import build_report
-from ablate.report.collect import SPLITS, canonical
+from ablate.runs.catalogue import SPLITS, canonical
 from ablate.report.figures import GainPoint, axis_break, figure_of, gain_series, seed_gains, write_figure
-from ablate.report.spec import Column, Selector, TableConfig, TableSpec, override_key
+from ablate.report.selectors import Column, Selector, TableConfig, TableSpec, override_key
 from ablate.report.tables import TableResult, build_table
 from runfolders import write_run
 

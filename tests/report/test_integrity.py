@@ -12,7 +12,7 @@ from runfolders import write_run
 from ablate import runs
 from ablate.cli.report import main
 from ablate.report import build_report
-from ablate.report.collect import SPLITS, collect_status
+from ablate.runs.catalogue import SPLITS, collect_status
 
 COLUMN = "256 baseline"
 

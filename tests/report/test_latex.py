@@ -11,9 +11,9 @@ import subprocess
 import pandas as pd
 import pytest
 
-from ablate.config import ConfigError
+from ablate.core.config import ConfigError
 from ablate.report import build_report
-from ablate.report.collect import SPLIT_LABELS
+from ablate.runs.catalogue import SPLIT_LABELS
 from ablate.report.render import latex_text, to_latex
 from ablate.report.texwidth import width
 

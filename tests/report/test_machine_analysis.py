@@ -4,7 +4,6 @@ the cpu migration fills only empty cells, by the documented days."""
 from __future__ import annotations
 
 import importlib.util
-import shutil
 
 import pandas as pd
 import pytest

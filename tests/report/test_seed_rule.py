@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 
 from ablate import runs
-from ablate.config import ConfigError
+from ablate.core.config import ConfigError
 from ablate.report.seed_rule import decide
-from ablate.table_spec import SeedRule, parse_table
+from ablate.report.table_file import SeedRule, parse_table
 from support import command
 
 COLUMNS = [{"label": "A", "overrides": []}, {"label": "B", "overrides": [], "baseline": "A"},

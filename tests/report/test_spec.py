@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from ablate.config import ConfigError
-from ablate.report.spec import Column, TableConfig
+from ablate.core.config import ConfigError
+from ablate.report.selectors import Column, TableConfig
 
 GOOD = {"label": "a", "overrides": ["+experiment=baseline"]}
 
@@ -90,9 +90,9 @@ def test_one_composition_per_column_gives_each_seed_what_composing_it_gives(over
     """The report composes a column once and sets the seed; the runner composes ``seed=S``."""
     from hydra import compose, initialize_config_dir
 
-    from ablate.config import CONF_DIR
-    from ablate.report.collect import canonical
-    from ablate.resolvers import register_resolvers
+    from ablate.core.config import CONF_DIR
+    from ablate.runs.catalogue import canonical
+    from ablate.runs.resolvers import register_resolvers
     from ablate.runs.identity import flat_settings, identity_inputs, selected_choices
 
     config = TableConfig()

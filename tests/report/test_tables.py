@@ -13,7 +13,7 @@ from scipy import stats
 from ablate.report import build_report
 from runfolders import write_runs_tree
 from ablate.cli.report import main
-from ablate.report.spec import TableConfig
+from ablate.report.selectors import TableConfig
 from ablate.report.tables import (AVERAGE, IMPROVEMENT, MISSING, PAPER_PREFIX, format_cell,
                                   improvement, paired_test)
 

@@ -11,8 +11,7 @@ import importlib
 import os
 import signal
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 
 # name -> (module under ablate.cli, one line for `ablate --help`)
 SUBCOMMANDS = {
@@ -35,7 +34,7 @@ def prepare_process() -> None:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     if hasattr(signal, "SIGHUP"):
         signal.signal(signal.SIGHUP, _hang_up)
-    from ablate.resolvers import register_resolvers
+    from ablate.runs.resolvers import register_resolvers
 
     register_resolvers()
 
@@ -107,24 +106,6 @@ def _expected(err: Exception) -> bool:
     if isinstance(err, BrokenPipeError):  # the reader of the output went away: main() ends quietly
         return False
     return isinstance(err, (ValueError, OSError)) or (folder is not None and isinstance(err, folder.RunFolderError))
-
-
-@contextmanager
-def composed_once() -> Iterator[None]:
-    """Within it, Hydra composes a command's config once, not twice.
-
-    ``@hydra.main`` composes the config a first time only to read ``hydra.mode`` (``Hydra.get_mode``,
-    None when the config leaves it unset), then again to run. predict, evaluate and build never
-    set the mode (tests/test_cli.py checks their configs), so that first composition, about 0.1 s
-    of their start-up, is skipped; a run or a sweep (-m) is the same. Hydra's method is restored
-    on the way out, so training, whose table configs set the mode, is untouched in any process.
-    """
-    from hydra._internal.hydra import Hydra
-
-    from ablate.replaced import replaced
-
-    with replaced(Hydra, "get_mode", lambda self, config_name, overrides: None):
-        yield
 
 
 def quote_non_ascii(args: list[str]) -> list[str]:

@@ -8,8 +8,8 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from ablate.cli import composed_once, guarded
-from ablate.config import CONF_DIR
+from ablate.cli import guarded
+from ablate.core.config import CONF_DIR
 
 CONFIG = "build"  # conf/build.yaml
 
@@ -28,6 +28,5 @@ def task(cfg: DictConfig) -> None:
 
 
 def main(argv: list[str]) -> int:
-    with composed_once():
-        task()
+    task()
     return 0

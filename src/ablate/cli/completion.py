@@ -18,7 +18,7 @@ import re
 import sys
 
 from ablate.cli import SUBCOMMANDS
-from ablate.config import CONF_DIR
+from ablate.core.config import CONF_DIR
 
 
 def shell_completion(args: list[str]) -> int:

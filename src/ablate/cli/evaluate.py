@@ -1,5 +1,5 @@
 """``ablate evaluate run=RUN_DIR data=pcpnet data.root=DIR`` (or ``normals_dir=DIR label=NAME``): a
-trained run, or another method's results, on any benchmark (ablate.evaluate)."""
+trained run, or another method's results, on any benchmark (ablate.pipeline.evaluate)."""
 
 from __future__ import annotations
 
@@ -8,16 +8,16 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from ablate.cli import composed_once, guarded
-from ablate.config import CONF_DIR
+from ablate.cli import guarded
+from ablate.core.config import CONF_DIR
 
 CONFIG = "evaluate"  # conf/evaluate.yaml
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name=CONFIG, version_base="1.3")
 def task(cfg: DictConfig) -> None:
-    from ablate.console import quiet_console
-    from ablate.evaluate import evaluate
+    from ablate.core.console import quiet_console
+    from ablate.pipeline.evaluate import evaluate
 
     quiet_console()
     code = guarded(lambda: evaluate(cfg) and None)
@@ -26,6 +26,5 @@ def task(cfg: DictConfig) -> None:
 
 
 def main(argv: list[str]) -> int:
-    with composed_once():
-        task()
+    task()
     return 0

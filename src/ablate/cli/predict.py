@@ -1,5 +1,5 @@
 """``ablate predict run=RUN_DIR input=FILE output=FILE`` (or ``method=pca|jet``): a normal for every
-point of a cloud (ablate.predict)."""
+point of a cloud (ablate.pipeline.predict)."""
 
 from __future__ import annotations
 
@@ -11,19 +11,19 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.cli import composed_once, guarded
-from ablate.config import CONF_DIR
+from ablate.cli import guarded
+from ablate.core.config import CONF_DIR
 
 CONFIG = "predict"  # conf/predict.yaml
 
-log = logging.getLogger("ablate.predict")
+log = logging.getLogger("ablate.pipeline.predict")
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name=CONFIG, version_base="1.3")
 def task(cfg: DictConfig) -> None:
-    from ablate.console import quiet_console
+    from ablate.core.console import quiet_console
     from ablate.data.clouds import write_normals
-    from ablate.predict import predict
+    from ablate.pipeline.predict import predict
 
     quiet_console()
     start = time.perf_counter()
@@ -40,6 +40,5 @@ def task(cfg: DictConfig) -> None:
 
 
 def main(argv: list[str]) -> int:
-    with composed_once():
-        task()
+    task()
     return 0

@@ -16,8 +16,10 @@ from pathlib import Path
 import pandas as pd
 
 from ablate.cli import guarded
-from ablate.config import ConfigError
-from ablate.runs.query import CHOICE, diff, runs_frame, select, show, text_table
+from ablate.core.config import ConfigError
+from ablate.cli.runs_text import diff, show
+from ablate.core.console import text_table
+from ablate.runs.catalogue import CHOICE, runs_frame, select
 from ablate.runs.schema import SUMMARY
 
 # The settings most runs differ by, shown in the table when some run records them.

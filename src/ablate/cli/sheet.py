@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     def body() -> None:
         import numpy as np
 
-        from ablate import figures
+        from ablate.core import drawing
         from ablate.report.sheet import load_errors
 
         if len(labels) != len(args.runs):
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
             if Path(other_root).resolve() != Path(root).resolve() or not same:
                 raise ValueError(f"{run_dir}: evaluated on other clouds or points than {args.runs[0]}; a sheet compares the same points")
             errors[label] = other
-        figures.save(figures.error_sheet(clouds, errors), args.out)
+        drawing.save(drawing.error_sheet(clouds, errors), args.out)
         print(f"wrote {args.out}: {len(clouds)} shapes x {len(errors)} runs")
 
     return guarded(body)

@@ -15,7 +15,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from ablate.cli import guarded
-from ablate.config import CONF_DIR
+from ablate.core.config import CONF_DIR
 
 CONFIG = "config"  # conf/config.yaml
 
@@ -49,8 +49,8 @@ def task(cfg: DictConfig) -> float:
     Optuna minimises (NaN for a failed job of a multirun)."""
     from lightning.pytorch.utilities import rank_zero_only
 
-    from ablate.console import quiet_console
-    from ablate.experiment import run_experiment  # heavy imports after Hydra parsed the command line
+    from ablate.core.console import quiet_console
+    from ablate.pipeline.train import run_experiment  # heavy imports after Hydra parsed the command line
     from ablate.runs.schema import read_summary
 
     quiet_console()

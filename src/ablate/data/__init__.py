@@ -1,6 +1,6 @@
 """Benchmark data: the PCPNet format, the cloud builder, patches and the Lightning DataModule.
 
-Names are imported lazily, so that `ablate.build` does not pay for importing Lightning.
+Names are imported lazily, so that building a benchmark (``ablate build``) does not pay for importing Lightning.
 """
 
 from importlib import import_module
@@ -8,7 +8,6 @@ from importlib import import_module
 _EXPORTS = {
     "PCPNetFormatError": "pcpnet",
     "PointCloud": "pcpnet",
-    "SPLITS": "pcpnet",
     "TRAIN_LIST": "pcpnet",
     "VALIDATION_LIST": "pcpnet",
     "check_benchmark": "pcpnet",
@@ -23,7 +22,6 @@ _EXPORTS = {
     "ensure_benchmark": "benchmark",
     "Patches": "patches",
     "PatchExtractor": "patches",
-    "to_world": "patches",
     "PatchDataModule": "datamodule",
 }
 

@@ -5,7 +5,7 @@ Clouds per shape (names as PCPNet's):
 - non-analytic test shapes also ``NAME_ddist_minmax`` (gradient) and
   ``NAME_ddist_minmax_layers`` (stripes).
 
-Lists: ``trainingset_whitenoise.txt`` (train shapes × 4 variants), the six SPLITS lists (None and
+Lists: ``trainingset_whitenoise.txt`` (train shapes × 4 variants), the six TEST_LISTS (None and
 the noise splits include the analytic shapes, Gradient and Stripes leave them out), and
 ``validationset_whitenoise.txt``: the clean and noisy variants of the ``validation`` shapes
 (a few test shapes named in the data config).
@@ -29,13 +29,13 @@ from typing import Any
 import filelock
 import numpy as np
 
-from ablate import console
-from ablate.runs.atomic import atomic_write_text, remove_leftovers
+from ablate.core import console
+from ablate.core.atomic import atomic_write_text, remove_leftovers
+from ablate.core.splits import TEST_LISTS
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
     MARKER,
-    SPLITS,
     TRAIN_LIST,
     VALIDATION_LIST,
     PCPNetFormatError,
@@ -86,10 +86,10 @@ def plan_benchmark(
     gradient = [Cloud(f"{s}_ddist_minmax", s, density="gradient") for s in test]
     stripes = [Cloud(f"{s}_ddist_minmax_layers", s, density="stripes") for s in test]
     lists = {TRAIN_LIST: [c.name for s in train for c in noisy[s]]}
-    for i, split in enumerate(list(SPLITS)[:4]):  # None and the three noise levels
-        lists[SPLITS[split]] = [noisy[s][i].name for s in test_all]
-    lists[SPLITS["Gradient"]] = [c.name for c in gradient]
-    lists[SPLITS["Stripes"]] = [c.name for c in stripes]
+    for i, split in enumerate(list(TEST_LISTS)[:4]):  # None and the three noise levels
+        lists[TEST_LISTS[split]] = [noisy[s][i].name for s in test_all]
+    lists[TEST_LISTS["Gradient"]] = [c.name for c in gradient]
+    lists[TEST_LISTS["Stripes"]] = [c.name for c in stripes]
     if validation:
         lists[VALIDATION_LIST] = [c.name for s in validation for c in noisy[s]]
     clouds = [c for s in noisy for c in noisy[s]] + gradient + stripes

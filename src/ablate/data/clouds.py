@@ -16,7 +16,7 @@ import numpy as np
 
 from ablate.data.pcpnet import PCPNetFormatError, parse_table, write_table
 from ablate.data.protected import protected_folder
-from ablate.runs.atomic import atomic_write
+from ablate.core.atomic import atomic_write
 
 READ_SUFFIXES = (".xyz", ".pts", ".ply", ".npy", ".npz", ".las", ".laz")
 WRITE_SUFFIXES = (".normals", ".ply", ".npy")

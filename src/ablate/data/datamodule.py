@@ -5,7 +5,7 @@ Every batch is a dict:
   "normal"   (B, 3)    float32  ground-truth normal of the query point in the local frame
                                  (gt_world @ rotation)
   "point_normals" (B, r, 3) float32  ground-truth normals of the patch points, same frame
-  "rotation" (B, 3, 3) float32  local -> world is ``@ rotation.T`` (ablate.data.patches.to_world)
+  "rotation" (B, 3, 3) float32  local -> world is ``@ rotation.T`` (ablate.geometry.frames.to_world)
   "shape"    (B,)      int64    index into the loader's names: train_names, val_names or test_names
   "index"    (B,)      int64    index of the query point in its cloud
 
@@ -23,9 +23,11 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from ablate.config import ConfigError, one_of
-from ablate.data.patches import PatchExtractor, nearest_neighbors, neighbourhood_patches
-from ablate.data.pcpnet import SPLITS, TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
+from ablate.core.config import ConfigError, one_of
+from ablate.data.patches import PatchExtractor, neighbourhood_patches
+from ablate.geometry.knn import nearest_neighbors
+from ablate.core.splits import TEST_LISTS
+from ablate.data.pcpnet import TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
 
 DRAWS = ("per_shape", "pooled")  # how training patch centres are drawn (PatchDataModule)
 # Tags that separate the random streams of the train and validation draws of one seed.
@@ -211,14 +213,14 @@ class PatchDataModule(lightning.LightningDataModule):
         if self.test_names:
             return  # lists already read; clouds load lazily
         if stage == "predict":
-            present = {split: f for split, f in SPLITS.items() if (Path(self.root) / f).is_file()}
+            present = {split: f for split, f in TEST_LISTS.items() if (Path(self.root) / f).is_file()}
             if not present:
-                raise ValueError(f"{self.root}: no test list ({', '.join(SPLITS.values())})")
+                raise ValueError(f"{self.root}: no test list ({', '.join(TEST_LISTS.values())})")
             self.splits = {split: read_shape_list(self.root, f) for split, f in present.items()}
             self.test_names = list(dict.fromkeys(n for names in self.splits.values() for n in names))
             return
         self.train_names = read_shape_list(self.root, TRAIN_LIST)
-        self.splits = {split: read_shape_list(self.root, f) for split, f in SPLITS.items()}
+        self.splits = {split: read_shape_list(self.root, f) for split, f in TEST_LISTS.items()}
         self.test_names = list(dict.fromkeys(n for names in self.splits.values() for n in names))
         try:
             self.val_names = read_shape_list(self.root, VALIDATION_LIST)
@@ -228,7 +230,7 @@ class PatchDataModule(lightning.LightningDataModule):
     def check_sizes(self, r_setting: str, eval_setting: str) -> None:
         """ConfigError unless every listed cloud holds r points and every test shape enough .pidx
         points; the settings' names (as a user types them) go into the message."""
-        from ablate.config import ConfigError
+        from ablate.core.config import ConfigError
 
         smallest = min(len(self.cloud(name).points) for name in [*self.train_names, *self.test_names])
         if self.r > smallest:
@@ -330,7 +332,7 @@ class PatchDataModule(lightning.LightningDataModule):
 
     def test_dataloader(self) -> DataLoader:
         """Every test shape's evaluation points in order, shape by shape; a batch holds one shape.
-        Under several processes each takes its share of the batches (ablate.experiment gathers them)."""
+        Under several processes each takes its share of the batches (ablate.pipeline.train gathers them)."""
         self.setup()
         pairs = self._test_pairs(self.test_names)
         plan = BatchPlan(lambda _: pairs, self.batch_size, per_shape_batches=True, shard=self._shard())
@@ -359,7 +361,7 @@ class PatchDataModule(lightning.LightningDataModule):
         return self._device_clouds[key]
 
     def predict_dataloader(self) -> DataLoader:
-        """The test loader: a run predicts every test point (ablate.experiment.predict_all)."""
+        """The test loader: a run predicts every test point (ablate.pipeline.train.predict_all)."""
         return self.test_dataloader()
 
     def iter_test_patches(self, names: list[str] | None = None, batch_size: int | None = None) -> Iterator[dict]:

@@ -25,21 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ablate.runs.atomic import atomic_write, atomic_write_bytes, atomic_write_text
+from ablate.core.splits import TEST_LISTS
+from ablate.core.atomic import atomic_write, atomic_write_bytes, atomic_write_text
 
-SPLITS: dict[str, str] = {
-    "None": "testset_no_noise.txt",
-    "0.00125": "testset_low_noise.txt",
-    "0.006": "testset_med_noise.txt",
-    "0.012": "testset_high_noise.txt",
-    "Gradient": "testset_vardensity_gradient.txt",
-    "Stripes": "testset_vardensity_striped.txt",
-}
-# How the paper labels the splits (its table rows); the keys above are the stored names.
-SPLIT_LABELS: dict[str, str] = {
-    "None": "No noise", "0.00125": "Low noise (σ=0.00125)", "0.006": "Med noise (σ=0.006)",
-    "0.012": "High noise (σ=0.012)", "Gradient": "Gradient", "Stripes": "Stripes",
-}
 TRAIN_LIST = "trainingset_whitenoise.txt"
 MARKER = "ablate_benchmark.json"  # written last by ablate's build (data/benchmark.py): a built benchmark
 VALIDATION_LIST = "validationset_whitenoise.txt"  # optional in a benchmark folder
@@ -329,7 +317,7 @@ def write_shape_list(root: str | Path, list_file: str, names: list[str]) -> None
 def check_benchmark(root: str | Path) -> None:
     """Raise PCPNetFormatError (one line) unless ``root`` holds the training and test lists."""
     root = Path(root)
-    expected = [TRAIN_LIST, *SPLITS.values()]
+    expected = [TRAIN_LIST, *TEST_LISTS.values()]
     if not root.is_dir():
         raise PCPNetFormatError(f"{root}: benchmark folder not found (expected a PCPNet folder with {', '.join(expected)})")
     missing = [f for f in expected if not (root / f).is_file()]

@@ -20,7 +20,7 @@ from typing import Sequence
 import torch
 from torch import nn
 
-from ablate.config import one_of
+from ablate.core.config import one_of
 from ablate.model.precision import full_precision
 
 

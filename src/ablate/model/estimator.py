@@ -10,7 +10,7 @@ import torch
 from hydra.utils import instantiate
 from torch import nn
 
-from ablate.config import COMPONENT_GROUPS
+from ablate.core.config import COMPONENT_GROUPS
 from ablate.model.precision import full_precision
 from ablate.model.update import NoUpdate, take_rows
 from ablate.model.weighting import UniformWeighting

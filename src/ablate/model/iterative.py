@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ablate.config import ConfigError
+from ablate.core.config import ConfigError
 from ablate.geometry.pca import pca_normals
 from ablate.model.backbone import scaled
 from ablate.model.update import neighbour_indices

@@ -31,7 +31,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ablate.config import ConfigError, one_of
+from ablate.core.config import ConfigError, one_of
 from ablate.model.estimator import EstimatorOutput
 from ablate.model.precision import full_precision
 from ablate.model.update import take_rows

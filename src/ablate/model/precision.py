@@ -11,7 +11,7 @@ import contextlib
 import torch
 from omegaconf import DictConfig
 
-from ablate.config import one_of
+from ablate.core.config import one_of
 
 # Inference precisions, "32" (float32, the default) or "bf16" (the networks under bfloat16 autocast),
 # and Lightning's name of each: a Trainer at "bf16-mixed" enters the same autocast around each step.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ablate.config import one_of
+from ablate.core.config import one_of
 from ablate.model.backbone import SharedMLP, scaled
 
 HEAD_INITS = ("split", "joint")  # how DeepFitWeighting's first layer starts (weighting.init)

@@ -14,14 +14,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.runs.atomic import atomic_write_text
-from ablate.config import ConfigError
+from ablate.core.atomic import atomic_write_text
+from ablate.core.config import ConfigError
 
 from .claims import CLAIMS_CSV, CLAIMS_MD, CLAIMS_YAML, claims_markdown, evaluate_claims, read_claims
-from .collect import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv, single_variant
+from ablate.runs.catalogue import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv, single_variant
 from .figures import write_figure
 from .render import failed_lines, provenance, write_readme, write_table
-from .spec import TableConfig, override_key
+from .selectors import TableConfig, override_key
 from .tables import TableResult, build_table
 
 __all__ = ["Report", "build_report"]

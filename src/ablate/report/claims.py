@@ -37,7 +37,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from ablate.config import ConfigError
+from ablate.core.config import ConfigError
 from ablate.core.statistics import ALPHA, Comparison
 
 from .tables import AVERAGE, METRIC_TITLES, TableResult, contrast_of, pooled_std

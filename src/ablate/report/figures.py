@@ -19,8 +19,8 @@ from matplotlib import colormaps
 from matplotlib.colors import ListedColormap, LogNorm
 from matplotlib.ticker import FormatStrFormatter, NullLocator
 
-from ablate.data.pcpnet import SPLIT_LABELS
-from ablate.figures import save
+from ablate.core.splits import SPLIT_LABELS
+from ablate.core.drawing import save
 
 from .tables import DECIMALS, TableResult, rows_of
 

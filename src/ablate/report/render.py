@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ablate.config import ConfigError
-from ablate.runs.atomic import atomic_write_text
+from ablate.core.config import ConfigError
+from ablate.core.atomic import atomic_write_text
 from ablate.runs import git_commit
 
-from .collect import SPLIT_LABELS
+from ablate.core.splits import SPLIT_LABELS
 from ablate.core.statistics import ALPHA, POWER
 
 from .claims import CLAIMS_MD

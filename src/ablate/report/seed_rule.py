@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from ablate.table_spec import SeedRule, TableSpec
+from ablate.report.table_file import SeedRule, TableSpec
 
 __all__ = ["Decision", "decide", "settled"]
 

@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from ablate import runs
-from ablate.data.pcpnet import SPLITS, parse_table, read_shape, read_shape_list
-from ablate.evaluation import angle_errors
-from ablate.figures import EvaluatedCloud, split_label
+from ablate.core.splits import TEST_LISTS
+from ablate.data.pcpnet import parse_table, read_shape, read_shape_list
+from ablate.core.metrics import angle_errors
+from ablate.core.drawing import EvaluatedCloud, split_label
 
 
 def load_errors(run_dir: Path, shapes: list[str] | None) -> tuple[str, dict[str, EvaluatedCloud], dict[str, np.ndarray]]:
@@ -26,7 +27,7 @@ def load_errors(run_dir: Path, shapes: list[str] | None) -> tuple[str, dict[str,
     root = summary.data.get("root")
     normals_dir = run_dir / runs.NORMALS_DIR
     names = shapes or sorted(p.stem for p in normals_dir.glob("*.normals"))[:3]
-    splits = {split: read_shape_list(root, f) for split, f in SPLITS.items() if (Path(root) / f).is_file()}
+    splits = {split: read_shape_list(root, f) for split, f in TEST_LISTS.items() if (Path(root) / f).is_file()}
     clouds, errors = {}, {}
     for name in names:
         path = normals_dir / f"{name}.normals"

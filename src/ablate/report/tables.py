@@ -19,8 +19,8 @@ from scipy.stats import wilcoxon
 from ablate.core.statistics import Comparison, Term, base_mesh, contrast, pooled_seed_std, seeds_needed
 from ablate.runs.identity import ADDED_LATER
 
-from .collect import METRICS, SPLITS, canonical
-from .spec import AVERAGE, Column, Selector, TableSpec
+from ablate.runs.catalogue import METRICS, SPLITS, canonical
+from .selectors import AVERAGE, Column, Selector, TableSpec
 
 IMPROVEMENT = "improv."
 PAPER_PREFIX = "paper: "

@@ -1,9 +1,8 @@
 """The run record: a run's identity, its folder (lock, claim, integrity), its ``summary.json``
-schema, its lifecycle, checkpoints, the trained-run loader, atomic writes, and the queries over
-run folders (``ablate runs``).
+schema, its lifecycle, provenance, checkpoints and the catalogue of run folders.
 
 Names are imported lazily, so that reading run folders (the report, ``ablate runs``) does not
-load torch, and so that ``ablate.data`` can use the atomic writers without a circular import.
+load torch (checkpoints do).
 """
 
 from importlib import import_module
@@ -15,9 +14,8 @@ _EXPORTS = {
     **dict.fromkeys(("RunFolder", "RunFolderError", "is_complete", "read_metrics", "check_metrics",
                      "metrics_bytes", "RunState", "read_state", "inconsistency"), "folder"),
     **dict.fromkeys(("now", "git_state", "git_commit", "versions", "machine"), "provenance"),
-    **dict.fromkeys(("atomic_write", "atomic_write_bytes", "atomic_write_text"), "atomic"),
     **dict.fromkeys(("RunLifecycle",), "lifecycle"),
-    **dict.fromkeys(("runs_frame", "select", "show", "diff"), "query"),
+    **dict.fromkeys(("runs_frame", "select"), "catalogue"),
 }
 
 __all__ = list(_EXPORTS)

@@ -6,7 +6,7 @@ into place, so a killed process leaves the previous checkpoint intact) at the en
 epoch and, when ``every_n_train_steps`` is set, also every that many optimizer steps.
 A checkpoint taken inside an epoch resumes with that epoch's batch counters, but the epoch's
 patches are drawn again from its start, so such a resume is not bit-identical to an
-uninterrupted run; one taken at an epoch end is (tests/test_faults.py).
+uninterrupted run; one taken at an epoch end is (tests/pipeline/test_faults.py).
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ import filelock
 import numpy as np
 import pandas as pd
 
-from .atomic import atomic_write_bytes, atomic_write_text, remove_leftovers
+from ablate.core.atomic import atomic_write_bytes, atomic_write_text, remove_leftovers
 from .provenance import now
 from .identity import flat_settings, identity_hash
 from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, load_summary, read_summary, write_summary

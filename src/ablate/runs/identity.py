@@ -42,7 +42,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ablate.config import COMPONENT_GROUPS, ConfigError, boolean
+from ablate.core.config import COMPONENT_GROUPS, ConfigError, boolean
 
 HASH_LENGTH = 10
 # Read by a learned run only: classic estimators are deterministic and are not trained.

@@ -1,8 +1,8 @@
 """One lifecycle for every kind of run: claim the folder -> skip if complete -> running ->
 complete, failed or interrupted, with the metrics and their digest.
 
-Training runs (``ablate.experiment``), evaluations of a trained run and another method's
-results (``ablate.evaluate``) all go through :class:`RunLifecycle`::
+Training runs (``ablate.pipeline.train``), evaluations of a trained run and another method's
+results (``ablate.pipeline.evaluate``) all go through :class:`RunLifecycle`::
 
     with RunLifecycle(run_dir, inputs, force) as run:
         if run.skipped:
@@ -10,27 +10,26 @@ results (``ablate.evaluate``) all go through :class:`RunLifecycle`::
         ...                                  # checks that must not touch the folder
         run.start(fields, launch_files)      # from here on a failure is recorded in the folder
         ...                                  # the science
-        return run.finish(per_shape, predicted, datamodule)
+        return score_and_record(run, predicted, datamodule)   # ablate.pipeline.scoring
+
+The lifecycle records; writing the normals and telling the console are the pipeline's.
 """
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
-from .atomic import atomic_write_text
+from ablate.core.atomic import atomic_write_text
+from ablate.core.metrics import summarize
 from .folder import RunFolder, RunFolderError
 from .identity import flat_settings, identity_hash
 from .provenance import machine, now, provenance
-from .schema import LAUNCH_DIR, NORMALS_DIR, Summary
+from .schema import LAUNCH_DIR, Summary
 
-log = logging.getLogger("ablate")
 CODE = Path(__file__).resolve().parents[1]  # the package whose commit a run records
 
 
@@ -57,10 +56,6 @@ class RunLifecycle:
         except BaseException:
             self._folder.__exit__(None, None, None)
             raise
-        if self.skipped:
-            log.info("%s is complete (config %s); pass force=true to run it again", self.path, self.identity)
-        elif self.force:
-            log.info("force=true: running %s from scratch (earlier results of this config removed)", self.path)
         return self
 
     @property
@@ -79,29 +74,15 @@ class RunLifecycle:
         self._folder.write_summary(self.summary)
         return self.summary
 
-    def write_normals(self, predicted: Mapping[str, np.ndarray], datamodule) -> None:
-        """PCPNet's result layout: NAME.normals, one line per evaluated point, with NAME.pidx beside it."""
-        from ablate.data.pcpnet import write_table
-
-        out = self.path / NORMALS_DIR
-        for name, normals in tqdm(predicted.items(), desc="writing normals", leave=False, disable=None):
-            write_table(out / f"{name}.normals", normals, "%.6f")
-            write_table(out / f"{name}.pidx", datamodule.eval_indices(name)[:, None], "%d")
-
-    def finish(self, per_shape: pd.DataFrame, predicted: Mapping[str, np.ndarray], datamodule) -> Summary:
-        """Write the normals, ``metrics.csv`` and the complete summary (``summary.json`` last)."""
-        from ablate.console import finished
-        from ablate.evaluation import summarize
-
+    def finish(self, per_shape: pd.DataFrame) -> Summary:
+        """Record the run complete: ``metrics.csv``, then the complete summary (``summary.json`` last)."""
         assert self.summary is not None, "start() the run first"
-        self.write_normals(predicted, datamodule)
         self.summary.metrics = self._folder.write_metrics(per_shape)
         values = summarize(per_shape)
         self.summary.status, self.summary.finished = "complete", now()
         self.summary.splits = {k: v for k, v in values.items() if k != "Average"}
         self.summary.average = values["Average"]
         self._folder.write_summary(self.summary)
-        log.info("%s", finished(self.summary, self.path, per_shape.groupby("split", sort=False).size().to_dict()))
         return self.summary
 
     def __exit__(self, kind, error, tb) -> None:

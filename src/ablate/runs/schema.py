@@ -13,13 +13,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ablate.data.pcpnet import SPLIT_LABELS, SPLITS as SPLIT_LISTS
-from ablate.evaluation import METRICS, SHAPE_COLUMNS
+from ablate.core.splits import SPLIT_LABELS, SPLITS
+from ablate.core.metrics import METRICS, SHAPE_COLUMNS
 
-from .atomic import atomic_write_text
+from ablate.core.atomic import atomic_write_text
 
 SCHEMA_VERSION = 2  # 2: provenance (dirty tree, diff digest, package versions) and the version itself
-SPLITS = tuple(SPLIT_LISTS)  # the stored split names, in the paper's row order
 __all__ = ["METRICS", "SHAPE_COLUMNS", "SPLITS", "SPLIT_LABELS", "Summary", "read_summary", "write_summary"]
 
 # The files of a run folder.

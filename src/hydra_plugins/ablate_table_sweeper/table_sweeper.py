@@ -55,7 +55,7 @@ def check_launcher(config: DictConfig) -> None:
     with a traceback, or half ignore, refused in one line naming the key."""
     import shutil
 
-    from ablate.config import ConfigError, integer, number
+    from ablate.core.config import ConfigError, integer, number
 
     launcher = config.hydra.launcher
     target = str(launcher.get("_target_", ""))
@@ -152,8 +152,8 @@ class TableSweeper(Sweeper):
 
     def table_spec(self, name: str):
         # Imported here: Hydra imports every plugin at start-up, keep that light.
-        from ablate.config import ConfigError
-        from ablate.table_spec import table_spec
+        from ablate.core.config import ConfigError
+        from ablate.report.table_file import table_spec
 
         try:  # checked as the report checks it, before anything runs
             return table_spec(name, self.config)
@@ -163,7 +163,7 @@ class TableSweeper(Sweeper):
     def table_runs(self, spec, combinations: list[list[str]], seeds_of=None) -> list[TableRun]:
         """Every (column, seed) of the table: ``seeds_of(column label)`` of each column (default the
         table's seeds), a classic column once."""
-        from ablate.config import ConfigError
+        from ablate.core.config import ConfigError
         from ablate.runs.identity import run_id
 
         runs = []
@@ -191,7 +191,7 @@ class TableSweeper(Sweeper):
         return _distinct(self.table_runs(spec, combinations))
 
     def sweep_by_rule(self, spec, combinations: list[list[str]]) -> list[Sequence[JobReturn]]:
-        """A table whose seeds are a rule (table_spec.SeedRule), per combination of the command line's
+        """A table whose seeds are a rule (ablate.report.table_file.SeedRule), per combination of the command line's
         sweeps: every learned column at the rule's minimum, then rounds that add one seed to the
         columns whose comparisons are not settled (ablate.report.seed_rule), until none needs one.
         A run whose record is in ``known_results`` (a report's results.csv) is read from it, not
@@ -260,7 +260,7 @@ def _known_results(path):
     """The per-shape rows of a report's results.csv (None: no file given)."""
     if path is None:
         return None
-    from ablate.report.collect import read_results_csv
+    from ablate.runs.catalogue import read_results_csv
 
     if not Path(path).is_file():
         raise ConfigCompositionException(f"hydra.sweeper.known_results={path}: no such file; give a report's "
@@ -273,7 +273,7 @@ def _recorded(known, run: TableRun):
     them), or None."""
     if known is None:
         return None
-    from ablate.report.spec import config_selector
+    from ablate.report.selectors import config_selector
     from ablate.report.tables import matching
 
     selector = config_selector(run.cfg)
@@ -310,7 +310,7 @@ def _column_rows(runs: list[TableRun], rows_of: dict):
 
 def _refuse_clashes(arguments: list[str], column) -> None:
     """A key set both on the command line and by a column would be ambiguous: refuse it."""
-    from ablate.table_spec import override_key
+    from ablate.report.table_file import override_key
 
     typed = {override_key(a) for a in arguments}
     for override in column.overrides:

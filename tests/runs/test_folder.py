@@ -1,0 +1,191 @@
+"""Run folders: atomic writes, completeness, one writer at a time."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from ablate import runs
+from ablate.core.atomic import atomic_write_text
+
+
+def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
+    target = tmp_path / "summary.json"
+    atomic_write_text(target, "complete")
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", broken_replace)  # used by ablate.core.atomic
+    with pytest.raises(OSError):
+        atomic_write_text(target, "half")
+    assert target.read_text() == "complete"
+    assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]  # no temp file left behind
+
+
+def test_written_files_honour_the_umask(tmp_path):
+    # A fresh interpreter; the umask is set after the import: the writer reads it when it writes.
+    code = ("import os, pathlib; from ablate.core.atomic import atomic_write_text; os.umask({mask});"
+            f"atomic_write_text(pathlib.Path({str(tmp_path)!r}) / 'f{{mask}}', 'x'); assert os.umask(0) == {{mask}}")
+    for mask, mode in ((0o022, 0o644), (0o077, 0o600)):
+        subprocess.run([sys.executable, "-c", code.format(mask=mask)], check=True)
+        assert (tmp_path / f"f{mask}").stat().st_mode & 0o777 == mode
+
+
+def complete_run(run_dir, identity="abc"):
+    per_shape = pd.DataFrame({"split": ["None", "None", "0.006"], "shape": ["a", "b", "a_n"],
+                              "rmse": [1.0, 2.0, 3.0], "pgp5": [1.0, 0.5, 0.2], "pgp10": [1.0, 1.0, 0.5],
+                              "n_points": [10, 10, 10]})
+    folder = runs.RunFolder(run_dir)
+    run_dir.mkdir(exist_ok=True)
+    metrics = folder.write_metrics(per_shape)
+    folder.write_summary(runs.Summary(status="complete", config_hash=identity, identity={}, settings={}, metrics=metrics))
+
+
+def test_is_complete_needs_status_identity_and_the_metrics_as_written(tmp_path):
+    assert not runs.is_complete(tmp_path, "abc")
+    runs.write_summary(tmp_path, runs.Summary(status="running", config_hash="abc", identity={}, settings={}))
+    assert not runs.is_complete(tmp_path, "abc")
+    complete_run(tmp_path)
+    assert runs.is_complete(tmp_path, "abc")
+    assert not runs.is_complete(tmp_path, "other")
+    metrics = tmp_path / runs.METRICS_CSV
+    data = metrics.read_bytes()
+    metrics.write_bytes(data[: len(data) - 12])  # truncated: still parses, one row short
+    assert not runs.is_complete(tmp_path, "abc")
+    with pytest.raises(runs.RunFolderError, match=r"metrics.csv: not the file the run wrote"):
+        runs.read_metrics(tmp_path, runs.read_summary(tmp_path))
+    metrics.write_bytes(data)
+    (tmp_path / runs.SUMMARY).write_text("{truncated")
+    assert not runs.is_complete(tmp_path, "abc")
+
+
+def test_bad_metric_values_name_the_line():
+    frame = pd.DataFrame({"split": ["None", "None"], "shape": ["a", "b"], "rmse": ["1.5", "abc"],
+                          "pgp5": [1, 1], "pgp10": [1, 1], "n_points": [3, 3]})
+    with pytest.raises(runs.RunFolderError, match=r"^m.csv line 3: rmse='abc' is not a valid number$"):
+        runs.check_metrics(frame, "m.csv")
+    frame["rmse"] = ["1.5", "2"]
+    frame["n_points"] = [3, 0]
+    with pytest.raises(runs.RunFolderError, match=r"line 3: n_points='0' is not"):
+        runs.check_metrics(frame, "m.csv")
+
+
+def test_a_second_process_is_refused_and_a_dead_ones_lock_does_not_block(tmp_path):
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from ablate.runs import RunFolder\n"
+         f"with RunFolder({str(tmp_path)!r}):\n    print('locked', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(runs.RunFolderError, match=rf"^{tmp_path} is in use by pid {holder.pid} on "):
+            with runs.RunFolder(tmp_path):
+                pass
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    with runs.RunFolder(tmp_path) as folder:  # the kernel dropped the dead process's lock
+        assert f"pid {os.getpid()} " in (tmp_path / runs.OWNER).read_text()
+        assert folder.claim("abc", force=False) == "new"
+
+
+def test_claim_refuses_another_config_and_an_unreadable_summary(tmp_path):
+    complete_run(tmp_path, "abc")
+    with runs.RunFolder(tmp_path) as folder:
+        assert folder.claim("abc", force=False) == "complete"
+        for force in (False, True):
+            with pytest.raises(runs.RunFolderError, match="holds another configuration's run"):
+                folder.claim("xyz", force=force)
+        atomic_write_text(tmp_path / runs.SUMMARY, "{")
+        with pytest.raises(runs.RunFolderError, match=r"summary.json: unreadable"):
+            folder.claim("abc", force=False)
+    assert (tmp_path / runs.METRICS_CSV).exists()  # nothing was removed by the refusals
+
+
+@pytest.mark.parametrize("error, status", [(KeyboardInterrupt(), "interrupted"), (SystemExit(1), "interrupted"),
+                                           (ValueError("bad"), "failed")])
+def test_ctrl_c_is_recorded_as_interrupted_not_failed(tmp_path, error, status):
+    with runs.RunFolder(tmp_path) as folder:
+        folder.record_failure(runs.Summary(status="running", config_hash="abc", identity={}, settings={}), error)
+    summary = runs.read_summary(tmp_path)
+    assert summary.status == status
+    assert (tmp_path / runs.ERROR).exists() == (status == "failed")
+    with runs.RunFolder(tmp_path) as folder:
+        assert folder.claim("abc", force=False) == "resume"  # the same command picks it up again
+
+
+def test_importing_ablate_changes_nothing_global():
+    """A library user's import of every module leaves the environment, the resolvers, the umask and
+    torch's thread count as they were."""
+    code = """
+import os, importlib, pkgutil, torch
+import lightning.pytorch, torch._inductor.config  # their own import-time settings are theirs
+from omegaconf import OmegaConf
+env, mask, threads = dict(os.environ), os.umask(0o027), torch.get_num_threads()
+import ablate
+for info in pkgutil.walk_packages(ablate.__path__, "ablate."):
+    if not info.name.endswith("__main__"):
+        importlib.import_module(info.name)
+assert dict(os.environ) == env, set(os.environ.items()) ^ set(env.items())
+assert not any(OmegaConf.has_resolver(name) for name in ("plus", "times", "run_id"))
+assert os.umask(0) == 0o027 and torch.get_num_threads() == threads
+"""
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_summary_of_schema_1_reads_and_an_unknown_schema_is_refused(tmp_path):
+    """Summaries written before the schema had a version (every committed run's) read as version 1,
+    their provenance unknown but their commit's; a newer schema is refused by name."""
+    shipped = runs.read_summary(Path(runs.__file__).parents[1] / "shipped" / "full-cpu")
+    assert shipped.schema == 1 and shipped.provenance is None and shipped.dirty is False and shipped.complete
+    data = json.loads((Path(runs.__file__).parents[1] / "shipped" / "full-cpu" / runs.SUMMARY).read_text())
+    (tmp_path / runs.SUMMARY).write_text(json.dumps({**data, "schema": 99}))
+    with pytest.raises(ValueError, match=r"summary.json: schema 99: this ablate reads 1 and 2; upgrade ablate"):
+        runs.load_summary(tmp_path)
+    (tmp_path / runs.SUMMARY).write_text(json.dumps({k: v for k, v in data.items() if k != "identity"}))
+    with pytest.raises(ValueError, match=r"summary.json: identity = None: expected dict"):
+        runs.load_summary(tmp_path)
+
+
+def test_the_machine_record_names_the_cpu_model():
+    """Runs repeat in every bit only on their own kind of CPU, so the record says which it was."""
+    from ablate.runs.provenance import machine
+
+    cpuinfo = Path("/proc/cpuinfo")
+    names = [line.split(":", 1)[1].strip() for line in (cpuinfo.read_text() if cpuinfo.exists() else "").splitlines()
+             if line.startswith("model name")]
+    if not names:
+        pytest.skip("no model name in /proc/cpuinfo: it comes from platform.processor() here")
+    record = machine()
+    assert record["cpu"] == names[0] and record["cpus"] == os.cpu_count()
+
+
+def test_provenance_names_a_dirty_tree_by_the_digest_of_its_diff(tmp_path):
+    """A clean tree records its commit; an edited one '+dirty', dirty=True and the SHA-256 of
+    `git diff HEAD`, which a reviewer holding the diff can check; the package versions beside."""
+    import hashlib
+
+    from ablate.runs.provenance import provenance
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path,
+                              check=True, capture_output=True, text=True).stdout
+
+    git("init", "-q")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", "code.py")
+    git("commit", "-qm", "one")
+    head = git("rev-parse", "HEAD").strip()
+    commit, record = provenance(tmp_path)
+    assert commit == head and record["dirty"] is False and record["diff_sha256"] is None
+    assert set(record["versions"]) == {"python", "torch", "lightning", "hydra-core", "omegaconf", "numpy"}
+    assert all(record["versions"].values())
+    (tmp_path / "code.py").write_text("x = 2\n")
+    commit, record = provenance(tmp_path)
+    assert commit == f"{head}+dirty" and record["dirty"] is True
+    assert record["diff_sha256"] == hashlib.sha256(git("diff", "HEAD", "--binary").encode()).hexdigest()
