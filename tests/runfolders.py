@@ -14,6 +14,7 @@ import pytest
 
 import pandas as pd
 
+from ablate.core.metrics import summarize
 from ablate.runs.identity import flat_settings, identity_hash, identity_inputs
 from ablate.runs.catalogue import SPLITS
 from ablate.runs import RunFolder
@@ -51,6 +52,9 @@ def write_run(root: Path, rel: str, overrides: list[str], seed: int, level: floa
                 for i, split in enumerate(splits)
                 for shape, sign in zip(SHAPES, (1, -1))]
         summary["metrics"] = RunFolder(run).write_metrics(pd.DataFrame(rows))
+        values = summarize(pd.DataFrame(rows))  # the runner's numbers of the same rows
+        summary["average"] = values.pop("Average")
+        summary["splits"] = values
     (run / "summary.json").write_text(json.dumps(summary))
     return run
 

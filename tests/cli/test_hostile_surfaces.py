@@ -150,7 +150,8 @@ def test_predict_never_replaces_a_mesh_a_cloud_or_a_run_result(tiny_data, tmp_pa
     # The mesh folder of conf/data/meshes.yaml holds .off meshes: refused whether or not it is here.
     meshes = REPO / OmegaConf.load(REPO / "conf" / "data" / "meshes.yaml").mesh_dir
     if any(meshes.glob("*.off")):
-        assert protected_folder(meshes / "normals.ply").startswith(f"inside the mesh folder {meshes}")
+        # Judged where the write lands: the folder is named resolved (no "..", no links).
+        assert protected_folder(meshes / "normals.ply").startswith(f"inside the mesh folder {meshes.resolve()}")
     for suffix in (".ply", ".npy", ".normals"):  # predict's own results: replaced by the next predict
         output = tmp_path / f"normals{suffix}"
         for method in ("pca", "jet"):
@@ -526,7 +527,7 @@ def test_training_stopped_by_ctrl_c_or_sigterm_says_so_and_resumes(tiny_data, tm
     for sent, code in (("SIGINT", 130), ("SIGTERM", 143)):
         folder = tmp_path / sent
         # Right after the first checkpoint is committed: in epoch 1 of 0-2.
-        done = signalled("fsspec.implementations.local:LocalFileOpener.commit", 1, f"after:{sent}", *config,
+        done = signalled("ablate.runs.checkpoints:AtomicCheckpointIO.save_checkpoint", 1, f"after:{sent}", *config,
                          f"hydra.run.dir={folder}")
         assert done.returncode == code, done.stderr[-2000:]
         assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
@@ -543,7 +544,7 @@ def test_training_hung_up_is_recorded_interrupted_and_resumes(tiny_data, tmp_pat
     taken as SIGTERM, and exits 129. The resume loads the checkpoint weights only (trainer.fit)."""
     config = ["budget=smoke", "trainer.max_epochs=2", *tiny_data]
     folder = tmp_path / "hup"
-    done = signalled("fsspec.implementations.local:LocalFileOpener.commit", 1, "after:SIGHUP", *config,
+    done = signalled("ablate.runs.checkpoints:AtomicCheckpointIO.save_checkpoint", 1, "after:SIGHUP", *config,
                      f"hydra.run.dir={folder}")
     assert done.returncode == 129, done.stderr[-2000:]
     assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
@@ -555,7 +556,7 @@ def test_training_hung_up_is_recorded_interrupted_and_resumes(tiny_data, tmp_pat
 
 def test_a_sweep_stopped_by_sigterm_stops_and_says_so(tiny_data, tmp_path):
     sweep = tmp_path / "sweep"
-    done = signalled("fsspec.implementations.local:LocalFileOpener.commit", 1, "after:SIGTERM", "-m", "seed=0,1",
+    done = signalled("ablate.runs.checkpoints:AtomicCheckpointIO.save_checkpoint", 1, "after:SIGTERM", "-m", "seed=0,1",
                      "budget=smoke", *tiny_data, f"hydra.sweep.dir={sweep}")
     assert done.returncode == 143 and last_line(done) == "interrupted", done.stderr[-2000:]
     assert [runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY)] == ["interrupted"]  # seed 1 never began
@@ -573,7 +574,7 @@ def test_ddp_stopped_by_ctrl_c_or_a_dead_rank_resumes_through_the_console_script
     folder = tmp_path / "ddp"
     args = ["budget=smoke", "trainer.max_epochs=4", "datamodule.patches_per_shape=16", "datamodule.eval_points=40",
             *small_data, "+trainer.strategy=ddp", "trainer.devices=2", "trainer.accelerator=cpu", f"hydra.run.dir={folder}"]
-    stopped = signalled("fsspec.implementations.local:LocalFileOpener.commit", 1, "after:SIGINT", *args, cwd=tmp_path)
+    stopped = signalled("ablate.runs.checkpoints:AtomicCheckpointIO.save_checkpoint", 1, "after:SIGINT", *args, cwd=tmp_path)
     assert stopped.returncode == 130, stopped.stderr[-3000:]
     assert runs.read_summary(folder).status == "interrupted"
 

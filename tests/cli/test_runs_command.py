@@ -69,6 +69,18 @@ def test_damaged_runs_get_no_numbers(copied):
     assert "no metrics: the run is malformed" in show(copied / "a")
 
 
+def test_a_summary_whose_numbers_are_not_its_metrics_gets_none(copied):
+    """An Average edited in summary.json (10.74 -> 1.23, say) is no result: every reader goes by metrics.csv."""
+    summary = json.loads((copied / "a" / "summary.json").read_text())
+    summary["average"]["rmse"] = 1.23
+    (copied / "a" / "summary.json").write_text(json.dumps(summary))
+    rows = by_run(runs_frame(copied))
+    assert rows.loc["a", "status"] == "malformed" and pd.isna(rows.loc["a", "rmse"])
+    assert "Average rmse is 1.23 there" in rows.loc["a", "error"]
+    assert "no metrics: the run is malformed" in show(copied / "a")
+    assert "A: no metrics: the run is malformed" in diff(copied / "a", copied / "b")
+
+
 def test_filters(runs_dir):
     frame = runs_frame(runs_dir)
 

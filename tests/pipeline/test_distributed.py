@@ -77,7 +77,7 @@ def test_killed_rank_0_resumes_to_the_uninterrupted_result(ddp_run, small_data, 
     resumes both processes from it and ends with the uninterrupted run's metrics."""
     folder = tmp_path / "killed"
     args = [*config(small_data), *DDP, f"hydra.run.dir={folder}"]
-    killed = subprocess.run(driven("fsspec.implementations.local:LocalFileOpener.commit", 2, "after", "ablate", *args),
+    killed = subprocess.run(driven("ablate.runs.checkpoints:AtomicCheckpointIO.save_checkpoint", 2, "after", "ablate", *args),
                             cwd=REPO, capture_output=True, text=True, timeout=300, env=child_env())
     assert killed.returncode == -9, killed.stderr[-3000:]
     assert checkpoint_epoch(folder / LAST) == 1 and runs.read_summary(folder).status == "running"

@@ -13,7 +13,9 @@ import os
 import shutil
 import signal
 import subprocess
+import tempfile
 import time
+from pathlib import Path
 
 import pytest
 
@@ -74,8 +76,9 @@ def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_pa
     correct. The same folder with that checkpoint truncated: one line naming it and the way out."""
     config = ["budget=smoke", "trainer.max_epochs=3", *tiny_data]
     folder = tmp_path / "run"
-    # Lightning writes last.ckpt through a temporary file that is renamed in place on commit.
-    killed_at("fsspec.implementations.local:LocalFileOpener.commit", 2, "before", *config, f"hydra.run.dir={folder}")
+    # last.ckpt is written to a temporary file beside it, then renamed into place (AtomicCheckpointIO):
+    # killed once the second checkpoint's bytes are in that file, before the rename.
+    killed_at("torch:save", 2, "after", *config, f"hydra.run.dir={folder}")
     assert checkpoint_epoch(folder / LAST) == 0  # the second save never landed; the first is intact
     corrupt = tmp_path / "corrupt"
     shutil.copytree(folder, corrupt)
@@ -98,6 +101,26 @@ def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_pa
     assert run(config, folder).status == "complete"
     assert run([*config, "force=true"], corrupt).status == "complete"  # trained from scratch
     assert (folder / runs.METRICS_CSV).read_bytes() == (corrupt / runs.METRICS_CSV).read_bytes()
+
+
+@pytest.mark.skipif(not Path("/dev/shm").is_dir(), reason="no tmpfs at /dev/shm")
+@pytest.mark.parametrize(("target", "when"), [
+    ("torch:save", "after"),  # the second checkpoint's bytes written, not yet renamed into place
+    # Where a writer that goes through $TMPDIR copies into the old file across filesystems: it was
+    # truncated there (Lightning's own writer); a writer that renames in place never gets here.
+    ("shutil:_fastcopy_sendfile", "before"),
+])
+def test_a_kill_during_a_checkpoint_save_on_another_filesystem_keeps_the_previous_one(tiny_data, tmp_path, target, when):
+    config = ["budget=smoke", "trainer.max_epochs=3", *tiny_data]
+    with tempfile.TemporaryDirectory(dir="/dev/shm") as shm:
+        folder = Path(shm) / "run"
+        result = subprocess.run(driven(target, 2, when, "ablate", *config, f"hydra.run.dir={folder}"), cwd=REPO,
+                                capture_output=True, text=True, timeout=300, env=child_env())
+        assert result.returncode in (0, -signal.SIGKILL), result.stderr[-2000:]
+        assert checkpoint_epoch(folder / LAST) is not None  # whole: the previous checkpoint, or the run's last
+        assert run(config, folder) is None or runs.read_summary(folder).status == "complete"
+        run(config, tmp_path / "reference")
+        assert (folder / runs.METRICS_CSV).read_bytes() == (tmp_path / "reference" / runs.METRICS_CSV).read_bytes()
 
 
 @pytest.mark.parametrize(("target", "count", "when"), [

@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         if blocked is not None:  # a file (was "[Errno 17] File exists"), a read-only folder
             raise ValueError(f"--out {args.out}: {blocked} is not a folder ablate can write in; give --out a folder "
                              "for the report's files (made if missing)")
-        protected = protected_folder(args.out)
+        protected = protected_folder(args.out, runs=True)
         if protected is not None:
             raise ValueError(f"--out {args.out}: {protected}; give --out a folder outside it")
         try:

@@ -34,6 +34,15 @@ def main(argv: list[str] | None = None) -> int:
         from ablate.core import drawing
         from ablate.report.sheet import load_errors
 
+        from ablate.cli.writable import unwritable
+        from ablate.data.protected import protected_folder
+
+        blocked = unwritable(args.out.parent)
+        if blocked is not None:
+            raise ValueError(f"--out {args.out}: {blocked} is not a folder ablate can write in; give --out a file elsewhere")
+        protected = protected_folder(args.out, runs=True)
+        if protected is not None:
+            raise ValueError(f"--out {args.out}: {protected}; write the sheet elsewhere")
         if len(labels) != len(args.runs):
             raise ValueError(f"{len(labels)} --label for {len(args.runs)} runs: give one --label per run")
         root, clouds, first = load_errors(args.runs[0], args.shapes)

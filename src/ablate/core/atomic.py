@@ -26,8 +26,14 @@ def _umask() -> int:
 _TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.tmp")
 
 
+def is_temporary(path: Path) -> bool:
+    """Whether ``path`` is the temporary file of an atomic write (one left by a killed write)."""
+    return bool(_TEMPORARY.fullmatch(Path(path).name))
+
+
 def atomic_write(path: Path, write: Callable[[BinaryIO], object]) -> None:
-    """Call ``write(file)`` on a temporary file beside ``path``, then rename it into place."""
+    """Call ``write(file)`` on a temporary file beside ``path`` (so on its filesystem), flush it to
+    disk, then rename it into place: ``path`` holds the old bytes or the new, never a part."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -35,6 +41,8 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], object]) -> None:
         os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as f:
             write(f)
+            f.flush()
+            os.fsync(f.fileno())  # on disk before it takes the name: a crash never leaves an empty file there
         os.replace(tmp, path)
     except OSError as err:
         Path(tmp).unlink(missing_ok=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -56,3 +57,20 @@ def one_of(key: str, value, allowed: tuple[str, ...]):
 def choice(cfg: DictConfig, key: str, allowed: tuple[str, ...]) -> str:
     """``cfg[key]`` if it is one of ``allowed``, or a ConfigError naming the key."""
     return one_of(key, OmegaConf.select(cfg, key), allowed)
+
+
+PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
+# The settings that name a run's folders: runs/<data.name>/<budget.name>/<name>/...
+FOLDER_NAMES = ("data.name", "budget.name", "name")
+
+
+def plain_name(cfg: DictConfig, key: str) -> str:
+    """``cfg[key]`` if it is a plain name (letters, digits, '.', '_', '-'; not starting with '.'),
+    which can name a folder and nothing outside it, or a ConfigError naming the key."""
+    value = OmegaConf.select(cfg, key)
+    if not isinstance(value, str):  # Hydra reads name=nan, =1e3 or =true as a number or a bool
+        raise ConfigError(f"{key}={value!r}: expected a name, not a number or a bool; quote it: {key}=\"'NAME'\"")
+    if not PLAIN_NAME.fullmatch(value):
+        raise ConfigError(f"{key}={value!r}: expected a plain name (letters, digits, '.', '_', '-'; not starting "
+                          "with '.'), since it names a folder")
+    return value

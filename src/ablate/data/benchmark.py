@@ -30,7 +30,7 @@ import filelock
 import numpy as np
 
 from ablate.core import console
-from ablate.core.atomic import atomic_write_text, remove_leftovers
+from ablate.core.atomic import atomic_write_text, is_temporary, remove_leftovers
 from ablate.core.splits import TEST_LISTS
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
@@ -145,6 +145,17 @@ def _cloud_done(root: Path, name: str) -> bool:
     return all((root / f"{name}.{ext}").is_file() for ext in ("xyz", "normals", "pidx"))
 
 
+def _refuse_foreign(root: Path) -> None:
+    """BenchmarkConfigError unless ``root`` is missing, empty or a build of ablate (finished or under
+    way): what a user keeps there is never built over, nor removed by a later build."""
+    if not root.is_dir() or (root / MARKER).exists() or (root / PARTIAL).exists():
+        return
+    foreign = next((e for e in sorted(root.iterdir()) if e.name != BUILD_LOCK and not is_temporary(e)), None)
+    if foreign is not None:
+        raise BenchmarkConfigError(f"data.root={root} holds {foreign.name} and no build of ablate: a benchmark is "
+                                   "built only into an empty folder or one ablate built; give data.root a new folder")
+
+
 def build_benchmark(
     out_root: str | Path,
     shapes: Mapping[str, Shape],
@@ -187,6 +198,7 @@ def build_benchmark(
     }
     root.mkdir(parents=True, exist_ok=True)
     partial = root / PARTIAL
+    _refuse_foreign(root)
     # Resume only a build of the same parameters. The clouds of an unfinished build of other
     # parameters are removed first, and only then is the partial marker rewritten: a later
     # resume of this build must never take them for its own (a build killed while removing
@@ -287,6 +299,7 @@ def ensure_benchmark(data_cfg: Any) -> Path:
     # An OS file lock: a killed builder leaves no stale lock, and the next one resumes its build.
     if root.exists() and not root.is_dir():
         raise BenchmarkConfigError(f"data.root={root} is a file, not a folder: set data.root to a folder")
+    _refuse_foreign(root)
     lock = filelock.FileLock(root / BUILD_LOCK)
     try:
         root.mkdir(parents=True, exist_ok=True)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ablate.data.pcpnet import PCPNetFormatError, parse_table, write_table
-from ablate.data.protected import protected_folder
+from ablate.data.protected import protected_folder, resolved
 from ablate.core.atomic import atomic_write
 
 READ_SUFFIXES = (".xyz", ".pts", ".ply", ".npy", ".npz", ".las", ".laz")
@@ -148,7 +148,7 @@ def check_output(path: str | Path, inputs: tuple[Path, ...] = ()) -> Path:
     they were computed from, a benchmark's ground truth, a run's results or a file of the user's."""
     path = Path(path)
     for source in inputs:
-        if path.absolute() == Path(source).absolute() or (path.exists() and Path(source).exists() and path.samefile(source)):
+        if resolved(path) == resolved(source) or (path.exists() and Path(source).exists() and path.samefile(source)):
             raise CloudFormatError(f"{path}: is the input cloud; give output= another file")
     protected = protected_folder(path, runs=True)
     if protected is not None:
@@ -163,7 +163,7 @@ def check_output(path: str | Path, inputs: tuple[Path, ...] = ()) -> Path:
     if held is not None:
         raise CloudFormatError(f"{path}: exists and holds {held}, not normals as ablate writes them; predict replaces "
                                "only such a file: delete it or give output= another file")
-    parent = next((p for p in path.absolute().parents if p.exists()), None)
+    parent = next((p for p in resolved(path).parents if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise CloudFormatError(f"{path}: {parent} is a file, not a folder")
     if parent is not None and not os.access(parent, os.W_OK):

@@ -3,12 +3,14 @@ meshes and, for one named output file (``ablate predict output=``), a run folder
 
 One check for every place a user names: predict's ``output=``, a run's or a sweep's folder
 (``hydra.run.dir``, ``hydra.sweep.dir``), evaluate's ``runs_dir`` and ``ablate report --out``.
-A place is refused when it is such a folder or lies anywhere inside one; symbolic links are
-followed, so a link to a benchmark is the benchmark.
+A place is refused when it is such a folder or lies anywhere inside one. It is judged where the
+writes will land, before any folder is made: ``..`` and symbolic links are resolved first, so
+``new/../BENCH`` (``new`` missing) is the benchmark, and so is a link to it.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ablate.data.meshes import MESH_SUFFIXES
@@ -26,7 +28,7 @@ def protected_folder(path: str | Path, runs: bool = False) -> str | None:
     """Why ``path`` may not be written, as a clause for a message ("inside the benchmark folder
     ROOT, whose files are ..." or "the benchmark folder ROOT itself, ..."); None where it may.
     ``runs``: inside a run folder too (for one output file: a run's folder is its own run's alone)."""
-    path = Path(path).absolute()
+    path = resolved(path)
     for folder in (path, *path.parents):
         if not folder.is_dir():
             continue
@@ -38,6 +40,13 @@ def protected_folder(path: str | Path, runs: bool = False) -> str | None:
         if mesh is not None:
             return _place(folder, path, "the mesh folder", f"whose meshes (such as {mesh}) benchmarks are built from")
     return None
+
+
+def resolved(path: str | Path) -> Path:
+    """Where writing to ``path`` lands: absolute, symbolic links followed and ``..`` applied as the
+    system will once the missing folders are made (``new/../x`` is ``x``, ``link/..`` the link
+    target's parent)."""
+    return Path(os.path.realpath(Path(path).expanduser()))
 
 
 def _place(folder: Path, path: Path, kind: str, why: str) -> str:

@@ -7,7 +7,7 @@ from typing import Any, NamedTuple
 
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.core.config import ConfigError, boolean, choice, integer, number
+from ablate.core.config import FOLDER_NAMES, ConfigError, boolean, choice, integer, number, plain_name
 from ablate.geometry.jet import ORDERS, num_coefficients
 from ablate.model.backbone import STN_INITS
 from ablate.model.losses import NEIGHBOR_TARGETS, NORMAL_FORMS, TRANSFORM_FORMS
@@ -165,6 +165,8 @@ def validate(cfg: DictConfig) -> None:
     The keys a user sets are checked before the values derived from them, so an error names
     what was typed (``neighbors=-5``, not the ``points_per_patch=-4`` computed from it).
     """
+    for key in FOLDER_NAMES:
+        plain_name(cfg, key)
     jet_order(cfg)
     if not cfg.learned:
         integer(cfg, "neighbors", 1, hint=" (neighbours besides the query point)")

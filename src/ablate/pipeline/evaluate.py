@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,13 +26,12 @@ import lightning as L
 import numpy as np
 from omegaconf import DictConfig
 
-from ablate.core.config import ConfigError, boolean, integer
+from ablate.core.config import PLAIN_NAME, ConfigError, boolean, integer, plain_name
 from ablate.model.precision import INFERENCE_PRECISIONS, inference_precision
 from ablate.runs.identity import data_inputs, evaluation_inputs, external_inputs, identity_hash
-from ablate.runs.schema import Summary
+from ablate.runs.schema import SUMMARY, Summary
 
 
-PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
 
 @dataclass
@@ -60,6 +58,9 @@ def trained_source(cfg: DictConfig) -> Source:
     precision = inference_precision(cfg)
     trained = load_run(cfg.run)
     summary = trained.summary
+    if not PLAIN_NAME.fullmatch(str(summary.budget)):  # it names the evaluation's folder under runs_dir
+        raise ConfigError(f"{trained.run_dir / SUMMARY}: budget {summary.budget!r} is no plain name (edited or damaged?); "
+                          "it would name a folder outside runs_dir")
     identity = evaluation_inputs(summary.identity, data_inputs(cfg.data), _eval_points(cfg), trained.checkpoint_sha256,
                                  precision)
 
@@ -85,11 +86,7 @@ def external_source(cfg: DictConfig) -> Source:
         raise ConfigError("normals_dir=... needs label=NAME (the table column's `external`) and budget_name=NAME "
                           "(the budget whose tables it joins, e.g. cpu)")
     for key in ("label", "budget_name"):  # they become folder names under runs_dir
-        if not isinstance(cfg[key], str):  # Hydra reads label=nan, =1e3 or =true as a number or a bool
-            raise ConfigError(f"{key}={cfg[key]!r}: expected a name, not a number or a bool; quote it: {key}=\"'NAME'\"")
-        if not PLAIN_NAME.fullmatch(cfg[key]):
-            raise ConfigError(f"{key}={cfg[key]!r}: expected a plain name (letters, digits, '.', '_', '-'; not "
-                              "starting with '.'), since it names a folder under runs_dir")
+        plain_name(cfg, key)
 
     # The results' bytes are part of the identity: other files in the same folder are another evaluation.
     digest = hashlib.sha256()

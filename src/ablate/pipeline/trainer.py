@@ -18,7 +18,7 @@ from ablate.core.config import ConfigError
 from ablate.pipeline.checks import cause, given, reason
 from ablate.data.benchmark import ensure_benchmark
 from ablate.model.lit import NormalEstimationModule
-from ablate.runs.checkpoints import checkpoint_callbacks
+from ablate.runs.checkpoints import AtomicCheckpointIO, checkpoint_callbacks
 
 log = logging.getLogger("ablate.pipeline.train")
 
@@ -85,8 +85,10 @@ def _trainer(cfg: DictConfig, run_dir: Path, identity: str, loggers: list, callb
         # tqdm's bar, whatever is installed: Lightning would take rich's where rich is (W&B and
         # MLflow bring it), and log lines are written above a tqdm bar (train()), not into it.
         callbacks = [*callbacks, TQDMProgressBar()]
+    plugins = [*(OmegaConf.select(cfg, "trainer.plugins", default=None) or []), AtomicCheckpointIO()]
     return hydra.utils.instantiate(
         cfg.trainer,
+        plugins=plugins,
         default_root_dir=str(run_dir),
         logger=loggers or False,
         callbacks=[*checkpoint_callbacks(run_dir, identity, OmegaConf.select(cfg, "checkpoint.every_n_train_steps")),

@@ -1,9 +1,12 @@
 """``checkpoints/last.ckpt``: written during training, stamped with the run's identity, resumed
 only by the same identity.
 
-Lightning's ModelCheckpoint writes it (its local writes go to a temporary file that is renamed
-into place, so a killed process leaves the previous checkpoint intact) at the end of every
-epoch and, when ``every_n_train_steps`` is set, also every that many optimizer steps.
+Lightning's ModelCheckpoint decides when (at the end of every epoch and, when
+``every_n_train_steps`` is set, also every that many optimizer steps); :class:`AtomicCheckpointIO`
+writes it: to a temporary file in the same folder, flushed to disk, then renamed over the previous
+one, so a kill at any moment or a full disk leaves the previous checkpoint whole. (Lightning's own
+writer goes through a temporary file in $TMPDIR; on another filesystem than the run folder its
+rename is a copy into the old file, which a kill leaves truncated.)
 A checkpoint taken inside an epoch resumes with that epoch's batch counters, but the epoch's
 patches are drawn again from its start, so such a resume is not bit-identical to an
 uninterrupted run; one taken at an epoch end is (tests/pipeline/test_faults.py).
@@ -17,12 +20,24 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from lightning.fabric.plugins import TorchCheckpointIO
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
-from .folder import RunFolderError
+from ablate.core.atomic import atomic_write
+
+from ablate.runs.folder import RunFolderError
 
 LAST = Path("checkpoints") / "last.ckpt"
 IDENTITY_KEY = "ablate_identity"
+
+
+class AtomicCheckpointIO(TorchCheckpointIO):
+    """Lightning's checkpoint writer for local files, made atomic on every filesystem."""
+
+    def save_checkpoint(self, checkpoint: dict[str, Any], path, storage_options: Any | None = None) -> None:
+        if storage_options is not None:
+            raise TypeError(f"{type(self).__name__} takes no storage_options (got {storage_options!r})")
+        atomic_write(Path(path), lambda f: torch.save(checkpoint, f))
 
 
 class IdentityStamp(Callback):

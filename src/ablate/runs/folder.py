@@ -23,10 +23,11 @@ import filelock
 import numpy as np
 import pandas as pd
 
-from ablate.core.atomic import atomic_write_bytes, atomic_write_text, remove_leftovers
+from ablate.core.atomic import atomic_write_bytes, atomic_write_text, is_temporary, remove_leftovers
+from ablate.core.metrics import summarize
 from .provenance import now
 from .identity import flat_settings, identity_hash
-from .schema import ERROR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, load_summary, read_summary, write_summary
+from .schema import ERROR, JOB_LOG, LAUNCH_DIR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, load_summary, read_summary, write_summary
 
 
 # What the evaluation can give: an unoriented angle error in degrees, a share of points.
@@ -167,7 +168,23 @@ def read_state(run_dir: Path) -> RunState:
         metrics = read_metrics(run_dir, summary)
     except RunFolderError as err:
         return RunState(summary, "malformed", f"complete but unusable: {err}", None)
+    disagreement = numbers_disagree(summary, metrics)
+    if disagreement:
+        return RunState(summary, "malformed", f"summary.json edited or damaged: {disagreement}; run it again (force=true)", None)
     return RunState(summary, "complete", summary.error, metrics)
+
+
+def numbers_disagree(summary: Summary, metrics: pd.DataFrame) -> str | None:
+    """Where the summary's per-split and Average numbers are not those of its (checked) metrics.csv,
+    which every reader trusts instead: the first such number, or None."""
+    recorded = {**(summary.splits or {}), "Average": summary.average or {}}
+    for split, values in summarize(metrics).items():
+        for metric, value in values.items():
+            said = recorded.get(split, {}).get(metric)
+            # metrics.csv holds each shape's numbers to 6 decimals; their means agree to well within 1e-5.
+            if not isinstance(said, (int, float)) or not abs(said - value) <= 1e-5:
+                return f"{split} {metric} is {said} there but {value:.6g} by metrics.csv"
+    return None
 
 
 # ----------------------------------------------------------------------------- the folder
@@ -252,6 +269,13 @@ class RunFolder:
                     f"{summary.status}), this config is {identity}: give this run another folder "
                     "(hydra.run.dir=...) or delete that one"
                 )
+        if summary is None:
+            foreign = self.foreign_entry()
+            if foreign is not None:
+                raise RunFolderError(
+                    f"{self.path} holds {foreign.name}, which no run of ablate wrote, and no {SUMMARY}: it is no run "
+                    f"folder, so nothing there is {'removed (force=true empties only a run folder of this config)' if force else 'touched'}; "
+                    "give this run an empty or new folder (hydra.run.dir=...)")
         if force:
             self.clear()
             return "new"
@@ -264,6 +288,17 @@ class RunFolder:
             return "complete"
         remove_leftovers(self.path)  # a run killed inside a write: its temporary file
         return "resume" if summary is not None else "new"
+
+    def foreign_entry(self) -> Path | None:
+        """The first entry of a folder without a summary that a run of ablate would not have left
+        there before its summary: anything but the lock, the launch files (``.hydra/``), the job's
+        log and an atomic write's temporary file."""
+        logs = {Path(h.baseFilename) for h in logging.getLogger().handlers if isinstance(h, logging.FileHandler)}
+        for entry in sorted(self.path.iterdir()):
+            if entry.name in (LOCK, OWNER, LAUNCH_DIR, JOB_LOG) or entry.absolute() in logs or is_temporary(entry):
+                continue
+            return entry
+        return None
 
     def clear(self) -> None:
         """Remove every entry of the folder but the lock this process holds (a symlink is removed,

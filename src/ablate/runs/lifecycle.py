@@ -88,7 +88,14 @@ class RunLifecycle:
     def __exit__(self, kind, error, tb) -> None:
         try:
             if self.summary is not None and self.summary.status == "running":
-                self._folder.record_failure(self.summary, error if error is not None else RunFolderError(
-                    "the run ended without results"))
+                try:
+                    self._folder.record_failure(self.summary, error if error is not None else RunFolderError(
+                        "the run ended without results"))
+                except OSError as unrecorded:
+                    if error is None:
+                        raise
+                    # A full disk: the error the run met stays the one raised, and says what happened;
+                    # the summary stays `running`, which `ablate runs` and the report read as unfinished.
+                    error.add_note(f"(the failure could not be recorded in {self.path}: {unrecorded})")
         finally:
             self._folder.__exit__(kind, error, tb)

@@ -30,6 +30,7 @@ LOCK = ".lock"
 OWNER = ".owner"  # who holds the lock: read by a second process to say who is in its way
 RESOLVED_CONFIG = "resolved_config.yaml"
 LAUNCH_DIR = ".hydra"
+JOB_LOG = "run.log"  # Hydra's log of the job (conf/config.yaml: hydra.job.name)
 
 STATUSES = ("running", "complete", "failed", "interrupted")
 

@@ -1,0 +1,133 @@
+"""Where outputs may land (issue 33): every place judged after ``..`` and links are resolved, before
+any folder is made; ``force`` and ``build`` touch only what ablate made. Each case once lost data."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from ablate import runs
+from ablate.cli.report import main as report_main
+from ablate.cli.sheet import main as sheet_main
+from ablate.data.benchmark import BenchmarkConfigError
+from ablate.core.config import ConfigError
+from ablate.data.clouds import CloudFormatError
+from ablate.pipeline.predict import predict
+from ablate.runs.folder import RunFolderError
+from support import build_procedural, command, predict_cfg, run
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def places(tmp_path_factory, small_data):
+    """A cloud, the small benchmark and a complete classic run, with their bytes."""
+    root = Path(next(o.split("=", 1)[1] for o in small_data if o.startswith("data.root=")))
+    scratch = tmp_path_factory.mktemp("places")
+    cloud = scratch / "inp.npy"
+    np.save(cloud, np.random.default_rng(0).normal(size=(300, 3)))
+    run_dir = scratch / "run"
+    assert run(["+experiment=pca", "neighbors=8", "budget=smoke", *small_data], run_dir).status == "complete"
+    return {"cloud": cloud, "bench": root, "run": run_dir, "scratch": scratch, "data": small_data,
+            "kept": {name: _tree(path) if path.is_dir() else path.read_bytes()
+                     for name, path in (("cloud", cloud), ("bench", root), ("run", run_dir))}}
+
+
+def _unchanged(places) -> None:
+    for name, kept in places["kept"].items():
+        path = places[name]
+        assert (_tree(path) if path.is_dir() else path.read_bytes()) == kept, f"{name} changed"
+
+
+def _through_missing(target: Path, base: Path) -> str:
+    """``target`` named from ``base`` through two folders that do not exist: ``base/nx1/nx2/../../...``."""
+    return str(base / "nx1" / "nx2" / ".." / ".." / os.path.relpath(target, base))
+
+
+def test_predict_judges_its_output_after_dotdot_through_missing_folders(places, tmp_path):
+    cloud, missing = places["cloud"], places["scratch"] / "absent"
+    cases = [
+        (str(missing / ".." / cloud.name), r"is the input cloud"),
+        (_through_missing(places["run"] / "normals" / "sphere_analytic.normals", tmp_path), r"inside the run folder"),
+        (_through_missing(next(places["bench"].glob("*.normals")), tmp_path), r"inside the benchmark folder"),
+    ]
+    for output, refusal in cases:
+        with pytest.raises(CloudFormatError, match=refusal):
+            predict(predict_cfg(input=str(cloud), output=output))
+    assert not missing.exists() and not (tmp_path / "nx1").exists()  # nothing made on the way
+    _unchanged(places)
+
+
+def test_a_run_folder_through_dotdot_into_a_benchmark_is_refused_even_with_force(places, tmp_path):
+    result = command("ablate", "+experiment=pca", "neighbors=8", "budget=smoke", *places["data"], "force=true",
+                     f"hydra.run.dir={_through_missing(places['bench'], tmp_path)}")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "the benchmark folder" in result.stderr.strip().splitlines()[-1]
+    _unchanged(places)
+
+
+def test_report_and_sheet_refuse_a_benchmark_or_a_run_folder_however_named(places, tmp_path, capsys):
+    for out in (_through_missing(places["bench"], tmp_path), str(places["run"]), str(places["run"] / "report")):
+        assert report_main(["--runs", str(places["run"].parent), "--out", out]) == 2
+        assert "--out" in capsys.readouterr().err
+    for out in (places["bench"] / "sheet.png", places["run"] / "sheet.png",
+                Path(_through_missing(places["bench"], tmp_path)) / "sheet.png"):
+        assert sheet_main([str(places["run"]), "--out", str(out)]) == 2
+        assert "--out" in capsys.readouterr().err
+    _unchanged(places)
+
+
+def test_force_empties_only_a_run_folder_of_this_config(places, tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("three years of work")
+    config = ["+experiment=pca", "neighbors=8", "budget=smoke", *places["data"]]
+    for force in ("force=false", "force=true"):
+        with pytest.raises(RunFolderError, match=r"holds thesis.tex, which no run of ablate wrote"):
+            run([*config, force], mine)
+        assert (mine / "thesis.tex").read_text() == "three years of work"
+    # A run folder of this config is redone from an empty folder; one of another config is refused.
+    copy = tmp_path / "run"
+    shutil.copytree(places["run"], copy)
+    identity = runs.read_summary(copy).config_hash
+    with pytest.raises(RunFolderError, match="holds another configuration's run"):
+        run(["+experiment=pca", "neighbors=9", "budget=smoke", *places["data"], "force=true"], copy)
+    assert run([*config, "force=true"], copy).config_hash == identity
+
+
+def test_a_build_goes_only_into_an_empty_folder_or_one_ablate_built(tmp_path):
+    folder = tmp_path / "photos"
+    folder.mkdir()
+    (folder / "holiday.xyz").write_text("1 2 3\n")
+    with pytest.raises(BenchmarkConfigError, match=r"holds holiday.xyz and no build of ablate"):
+        build_procedural(f"data.root={folder}", "data.n_points=500", "data.n_eval=10")
+    assert sorted(p.name for p in folder.iterdir()) == ["holiday.xyz"]
+
+
+def test_names_that_name_folders_are_plain_names(places, tmp_path):
+    # runs/<data.name>/<budget.name>/<name>/...: name=../../.. put the run folder outside runs/.
+    result = command("ablate", "+experiment=pca", "neighbors=8", "budget=smoke", *places["data"], "name=../../../escaped",
+                     cwd=tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines()[-1].startswith("error: name='../../../escaped': expected a plain name")
+    assert list(tmp_path.iterdir()) == [] and not (tmp_path.parents[2] / "escaped").exists()
+    with pytest.raises(ConfigError, match=r"^budget.name='a/b': expected a plain name"):
+        run(["+experiment=pca", "neighbors=8", "budget=smoke", *places["data"], "budget.name=a/b"], tmp_path / "run")
+    # An evaluation's folder is named by the source run's recorded budget: an edited one is refused.
+    edited = tmp_path / "edited"
+    shutil.copytree(places["run"], edited)
+    summary = json.loads((edited / runs.SUMMARY).read_text())
+    summary["budget"] = "../../../../elsewhere"
+    (edited / runs.SUMMARY).write_text(json.dumps(summary))
+    from ablate.pipeline.evaluate import trained_source
+
+    with pytest.raises(ConfigError, match="is no plain name"):
+        trained_source(OmegaConf.create({"run": str(edited), "data": {}, "eval_points": None, "precision": "32"}))
