@@ -8,6 +8,7 @@ defaults:
   - override hydra/help: evaluate     # ablate evaluate --help (conf/hydra/help/evaluate.yaml)
   - _self_
 run: null          # a complete run folder: the trained model (or classic estimator) to evaluate
+trust: []         # with run=: modules besides ablate's whose classes its config may build (e.g. [my_heads])
 normals_dir: null  # or another method's results: NAME.normals per test shape (PCPNet's layout)
 label: null        # with normals_dir: its name, what a table column's `external:` selects
 budget_name: null  # with normals_dir: the budget whose tables it joins (e.g. cpu)

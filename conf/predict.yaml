@@ -1,6 +1,7 @@
 # `ablate predict run=RUN_DIR input=FILE output=FILE` (also python -m ablate.pipeline.predict): a normal
 # for every point of any cloud, from a trained run folder or, with no run, a classic method.
 run: null          # a complete run folder (its resolved_config.yaml and checkpoints/last.ckpt)
+trust: []         # with run=: modules besides ablate's whose classes its config may build (e.g. [my_heads])
 input: ???         # .xyz .pts .ply .npy .npz .las .laz (ablate/data/clouds.py)
 output: ???        # .normals (PCPNet), .ply (x y z nx ny nz) or .npy, by extension
 method: null       # with no run: pca or jet

@@ -131,3 +131,24 @@ def test_names_that_name_folders_are_plain_names(places, tmp_path):
 
     with pytest.raises(ConfigError, match="is no plain name"):
         trained_source(OmegaConf.create({"run": str(edited), "data": {}, "eval_points": None, "precision": "32"}))
+
+
+@pytest.mark.parametrize("target", ["pandas.read_pickle", "builtins.open", "pathlib.Path.touch", "torch.save",
+                                    "ablate.core.atomic.atomic_write_text"])
+def test_a_run_folder_builds_only_allowed_or_trusted_targets(places, tmp_path, target):
+    """A blocklist let pandas.read_pickle, builtins.open and Path.touch run from an edited config."""
+    from ablate.pipeline.trained import load_run
+
+    folder = tmp_path / "run"
+    shutil.copytree(places["run"], folder)
+    config = OmegaConf.load(folder / runs.RESOLVED_CONFIG)
+    config.weighting._target_ = target
+    OmegaConf.save(config, folder / runs.RESOLVED_CONFIG)
+    module = target.rsplit(".", 1)[0]
+    with pytest.raises(RunFolderError, match=rf"weighting._target_ is {target}, which is not ablate's and not "
+                                             rf"trusted; nothing of it was imported. .* add trust=\[{module}\]$"):
+        load_run(folder)
+    with pytest.raises(Exception) as built:  # trusted: it is called, and it is no weighting
+        load_run(folder, trust=(module,))
+    assert "not trusted" not in str(built.value)
+    assert load_run(places["run"]).module is not None  # as its run wrote it

@@ -53,10 +53,10 @@ def _eval_points(cfg: DictConfig) -> int | None:
 
 def trained_source(cfg: DictConfig) -> Source:
     from ablate.model.lit import gather_predictions, predict_all
-    from ablate.pipeline.trained import load_run
+    from ablate.pipeline.trained import load_run, trusted
 
     precision = inference_precision(cfg)
-    trained = load_run(cfg.run)
+    trained = load_run(cfg.run, trusted(cfg))
     summary = trained.summary
     if not PLAIN_NAME.fullmatch(str(summary.budget)):  # it names the evaluation's folder under runs_dir
         raise ConfigError(f"{trained.run_dir / SUMMARY}: budget {summary.budget!r} is no plain name (edited or damaged?); "

@@ -185,9 +185,9 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int, precision: str) ->
     from ablate.pipeline.classic import CLASSIC_METHODS, estimate_normals
 
     if cfg.run is not None:
-        from ablate.pipeline.trained import load_run
+        from ablate.pipeline.trained import load_run, trusted
 
-        trained = load_run(cfg.run)
+        trained = load_run(cfg.run, trusted(cfg))
         return learned_normals(points, trained.module, trained.points_per_patch, chunk, precision=precision), (
             f"run {trained.run_dir} (identity {trained.identity})"
             + (", networks in bf16" if precision == "bf16" else "")), trained.points_per_patch
