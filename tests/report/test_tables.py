@@ -209,6 +209,7 @@ def test_a_report_never_replaces_one_built_from_runs_it_lacks(report, tmp_path):
     few.to_csv(tmp_path / "few.csv", index=False)
     assert main(["--from-csv", str(tmp_path / "few.csv"), "--out", str(out)]) == 2
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
-    assert main(["--from-csv", str(out / "results.csv"), "--out", str(out)]) == 0  # the same runs: rebuilt
-    assert main(["--from-csv", str(tmp_path / "few.csv"), "--out", str(out), "--replace"]) == 0
+    # (One table each: which tables are built does not decide whether a report may be replaced.)
+    assert main(["--from-csv", str(out / "results.csv"), "--out", str(out), "--table", "table1"]) == 0  # the same runs
+    assert main(["--from-csv", str(tmp_path / "few.csv"), "--out", str(out), "--replace", "--table", "table1"]) == 0
     assert pd.read_csv(out / "results.csv")["run_dir"].nunique() == 1
