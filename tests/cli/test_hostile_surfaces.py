@@ -174,7 +174,8 @@ def read_normals(path: Path) -> np.ndarray:
 
 def test_predict_from_a_run_whose_config_names_a_refused_target_is_one_line(tmp_path):
     """``run=`` builds the folder's components from its resolved_config.yaml: Hydra's refusal of
-    ``os.system`` was six lines naming neither the folder nor the file, exit 1."""
+    ``os.system`` was six lines naming neither the folder nor the file, exit 1; now it is one line,
+    before anything of the target is imported (only allowed or trusted targets are built)."""
     forged = tmp_path / "forged"
     shutil.copytree(SHIPPED, forged, ignore=shutil.ignore_patterns("*.ckpt"))
     config, marker = forged / runs.RESOLVED_CONFIG, tmp_path / "ran"
@@ -186,8 +187,8 @@ def test_predict_from_a_run_whose_config_names_a_refused_target_is_one_line(tmp_
     done = command("ablate predict", f"run={forged}", f"input={cloud}", f"output={tmp_path / 'n.npy'}")
     assert done.returncode == 2, done.stderr[-2000:]
     (line,) = done.stderr.strip().splitlines()
-    assert line.startswith(f"error: {config}: loss._target_: ") and line.endswith(
-        "that run folder's config does not build (was it edited?): use a run folder as its run wrote it")
+    assert line == (f"error: {config}: loss._target_ is os.system, which is not ablate's and not trusted; nothing of "
+                    "it was imported. If you trust that run folder's code, add trust=[os]")
     assert not marker.exists() and not (tmp_path / "n.npy").exists()
 
 
