@@ -89,6 +89,10 @@ hydra:
   job:
     name: run             # the run's log: RUN_DIR/run.log
     chdir: false
+  job_logging:
+    handlers:
+      file:
+        delay: true       # run.log is opened at the first line, after the folder is judged this run's (a link is refused or, with force, removed)
   callbacks:
     writable:             # a read-only run or sweep folder: one line before Hydra writes there
       _target_: ablate.cli.writable.WritableOutput

@@ -4,6 +4,7 @@ run: null          # a complete run folder (its resolved_config.yaml and checkpo
 trust: []         # with run=: modules besides ablate's whose classes its config may build (e.g. [my_heads])
 input: ???         # .xyz .pts .ply .npy .npz .las .laz (ablate/data/clouds.py)
 output: ???        # .normals (PCPNet), .ply (x y z nx ny nz) or .npy, by extension
+overwrite: false   # replace an existing output file of normals (never a cloud, a mesh or another array)
 method: null       # with no run: pca or jet
 neighbors: 18      # classic methods: neighbours besides the point (CGAL's k)
 jet_order: 2       # classic jet: the n-jet order

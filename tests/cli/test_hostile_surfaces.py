@@ -1,8 +1,8 @@
 """Issue 22's untried surfaces, each the real thing: predict stopped by Ctrl-C or SIGTERM and two
 predicts on one output; another method's results with bad files; evaluations, reports and
 benchmark builds killed or interrupted; a read-only run folder; a report while a sweep writes;
-trainer, precision, compile and data-device settings that cannot work; training, sweeps and DDP
-stopped by a signal. A signal is sent for real (test_faults' DRIVER: a process signals itself at
+trainer, precision, compile and data-device settings that cannot work; training, sweeps (parallel
+ones too) and DDP stopped by a signal. A signal is sent for real (test_faults' DRIVER: a process signals itself at
 the n-th call of a function), a second process is a real one, a bad file is a real file."""
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ from killing import checkpoint_epoch, child_env, driven
 
 from ablate import runs
 from ablate.core.config import ConfigError
+from ablate.core.written import MANIFEST
 from ablate.cli.report import main as report_main
-from ablate.data.benchmark import MARKER
+from ablate.data.benchmark import MARKER, BenchmarkConfigError
 from ablate.data.clouds import CloudFormatError, write_normals
 from ablate.data.protected import protected_folder
 from ablate.pipeline.evaluate import evaluate
@@ -88,13 +89,11 @@ def test_predict_stopped_mid_chunks_keeps_the_old_output(tmp_path, sent):
     earlier = output.read_bytes()
     # The second result the parent takes from its pool of (two) chunk workers: chunks are in flight.
     done = signalled("multiprocessing.pool:IMapIterator.__next__", 2, f"before:{sent}", "predict", f"run={SHIPPED}",
-                     f"input={cloud}", f"output={output}", "chunk=16", env={"OMP_NUM_THREADS": "2"})
-    if sent == "SIGINT":
-        assert done.returncode == 130, done.stderr[-2000:]
-        assert last_line(done) == f"interrupted: {output} was not written"
-    else:
-        assert done.returncode == -signal.SIGTERM, done.stderr[-2000:]
-    time.sleep(0.5)  # workers of a killed parent end at once (PR_SET_PDEATHSIG), silently
+                     f"input={cloud}", f"output={output}", "overwrite=true", "chunk=16", env={"OMP_NUM_THREADS": "2"})
+    # SIGTERM stops it as Ctrl-C does (issue 33: it ended on the spot, leaving its temporary file).
+    assert done.returncode == {"SIGINT": 130, "SIGTERM": 143}[sent], done.stderr[-2000:]
+    assert last_line(done) == f"interrupted: {output} was not written"
+    time.sleep(0.5)  # the pool's workers end with their parent (SIGTERM, or PR_SET_PDEATHSIG), silently
     assert "Traceback" not in done.stderr
     assert output.read_bytes() == earlier
     assert sorted(p.name for p in output.parent.iterdir()) == ["normals.npy"]
@@ -105,7 +104,9 @@ def test_two_predicts_on_one_output_leave_one_whole_result(tmp_path):
     np.save(cloud, np.random.default_rng(1).normal(size=(20000, 3)))
     shared = tmp_path / "shared.normals"
     methods = [["method=pca"], ["method=jet"]]
-    both = commands("ablate predict", [[*m, f"input={cloud}", f"output={shared}"] for m in methods], cwd=tmp_path)
+    # overwrite=true: the one that finishes second finds the other's result there.
+    both = commands("ablate predict", [[*m, f"input={cloud}", f"output={shared}", "overwrite=true"] for m in methods],
+                    cwd=tmp_path)
     assert [d.returncode for d in both] == [0, 0], [d.stderr[-500:] for d in both]
     alone = [command("ablate predict", *m, f"input={cloud}", f"output={tmp_path / f'{i}.normals'}", cwd=tmp_path)
              for i, m in enumerate(methods)]
@@ -152,12 +153,41 @@ def test_predict_never_replaces_a_mesh_a_cloud_or_a_run_result(tiny_data, tmp_pa
     if any(meshes.glob("*.off")):
         # Judged where the write lands: the folder is named resolved (no "..", no links).
         assert protected_folder(meshes / "normals.ply").startswith(f"inside the mesh folder {meshes.resolve()}")
-    for suffix in (".ply", ".npy", ".normals"):  # predict's own results: replaced by the next predict
+    for suffix in (".ply", ".npy", ".normals"):  # normals: replaced only with overwrite=true (issue 33)
         output = tmp_path / f"normals{suffix}"
         for method in ("pca", "jet"):
-            points, normals, _ = predict(predict_cfg(input=str(cloud), output=str(output), method=method))
-            write_normals(output, points, normals)
+            points, normals, _ = predict(predict_cfg(input=str(cloud), output=str(output), method=method, overwrite=True))
+            write_normals(output, points, normals, overwrite=True)
         assert np.allclose(read_normals(output), normals, atol=1e-6)
+        with pytest.raises(CloudFormatError, match=rf"^{re.escape(str(output))}: exists; predict replaces a file only "
+                                                   r"when asked: give overwrite=true, or output= another file$"):
+            predict(predict_cfg(input=str(cloud), output=str(output)))
+        with pytest.raises(CloudFormatError, match="exists; predict replaces a file only when asked"):
+            write_normals(output, points, normals)  # and where the write lands, for one that came meanwhile
+
+
+def test_predict_replaces_a_users_file_only_when_asked(tmp_path):
+    """issue 33: a user's float32 (500, 3) cloud .npy, an oriented .ply (x y z nx ny nz) and another
+    tool's .normals read just as ablate's normals do, and predict replaced them (exit 0). Now an
+    existing output is replaced only with overwrite=true: one line, exit 2, the file untouched."""
+    cloud = tmp_path / "scan.xyz"
+    np.savetxt(cloud, np.random.default_rng(0).normal(size=(500, 3)))
+    points = np.random.default_rng(1).normal(size=(500, 3)).astype(np.float32)
+    users = {"cloud.npy": lambda p: np.save(p, points),
+             "oriented.ply": lambda p: write_normals(p, points, points),
+             "other_tool.normals": lambda p: np.savetxt(p, points / np.linalg.norm(points, axis=1, keepdims=True))}
+    for name, make in users.items():
+        make(tmp_path / name)
+        before = (tmp_path / name).read_bytes()
+        done = command("ablate predict", "method=pca", f"input={cloud}", f"output={tmp_path / name}", cwd=tmp_path)
+        assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr[-2000:]
+        assert last_line(done) == (f"error: {tmp_path / name}: exists; predict replaces a file only when asked: "
+                                   "give overwrite=true, or output= another file")
+        assert (tmp_path / name).read_bytes() == before
+    done = command("ablate predict", "method=pca", f"input={cloud}", f"output={tmp_path / 'cloud.npy'}",
+                   "overwrite=true", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert np.allclose(np.linalg.norm(np.load(tmp_path / "cloud.npy"), axis=1), 1.0, atol=1e-5)
 
 
 def read_normals(path: Path) -> np.ndarray:
@@ -278,19 +308,18 @@ def test_a_label_that_reads_as_a_number_is_refused_with_the_quoting(tiny_data, e
 def test_an_evaluation_killed_or_interrupted_while_it_writes_reruns_to_the_same_result(tiny_data, exact_results, tmp_path):
     args = [f"normals_dir={exact_results}", "label=exact", "budget_name=smoke", "data=procedural", *tiny_data]
     reference = evaluate(external(tiny_data, exact_results, tmp_path / "reference"))
-    for when in ("before:SIGINT", "after:SIGTERM"):
+    for when, code in (("before:SIGINT", 130), ("after:SIGTERM", 143), ("after:SIGKILL", -signal.SIGKILL)):
         runs_dir = tmp_path / when.replace(":", "-")
         # At the 5th temporary file of an atomic write (NAME.normals of the third shape): before it
-        # is made, or once it is made and not yet written.
+        # is made, or once it is made and not yet written. SIGTERM stops it as Ctrl-C does.
         done = signalled("tempfile:mkstemp", 5, when, "evaluate", *args, f"runs_dir={runs_dir}")
         (folder,) = [p.parent for p in runs_dir.rglob(runs.SUMMARY)]
-        if when == "before:SIGINT":
-            assert done.returncode == 130 and last_line(done) == "interrupted", done.stderr[-2000:]
-            assert runs.read_summary(folder).status == "interrupted"
-        else:
-            assert done.returncode == -getattr(signal, when.split(":")[1]), done.stderr[-2000:]
+        assert done.returncode == code, done.stderr[-2000:]
+        if code == -signal.SIGKILL:
             assert runs.read_summary(folder).status == "running"
             assert leftovers(folder) != []  # killed inside the write
+        else:
+            assert last_line(done) == "interrupted" and runs.read_summary(folder).status == "interrupted"
         again = command("ablate evaluate", *args, f"runs_dir={runs_dir}")
         assert again.returncode == 0, again.stderr[-2000:]
         assert runs.read_summary(folder).status == "complete" and leftovers(folder) == []
@@ -313,6 +342,49 @@ def read_only(folder: Path, *args: str) -> list[str]:
         pytest.skip("root without a private mount namespace: nothing makes a folder read-only")
     mount = 'mount --bind "$0" "$0" && mount -o remount,ro,bind "$0" "$0" && exec "$@"'
     return ["unshare", "-m", "sh", "-c", mount, str(folder), *ablate]
+
+
+# In a private mount namespace (a user namespace where not root): a small tmpfs at $0, the command
+# ("$@") run with its run folder there; once its first checkpoint is whole, the disk is filled
+# but for 64 KB, less than a checkpoint; the run folder is copied out to $0.after when it ends.
+FULL_DISK = """
+mount -t tmpfs -o size=32m tmpfs "$0" || exit 97
+"$@" 2>"$0.stderr" &
+pid=$!
+while [ ! -s "$0/run/checkpoints/last.ckpt" ] && kill -0 $pid 2>/dev/null; do sleep 0.02; done
+free=$(df -k --output=avail "$0" | tail -1)
+dd if=/dev/zero of="$0/filler" bs=1k count=$((free - 64)) 2>/dev/null
+wait $pid; code=$?
+cp -a "$0/run" "$0.after"
+exit $code
+"""
+
+
+@pytest.mark.slow
+def test_a_full_disk_keeps_the_last_good_checkpoint_and_records_the_first_error(tiny_data, tmp_path):
+    """issue 33: a full disk left a truncated last.ckpt under its final name and the summary
+    `running`, its first error lost behind "No space ... summary.json"."""
+    namespace = ["unshare", "-m"] if os.geteuid() == 0 else ["unshare", "-rm"]
+    if shutil.which("unshare") is None or subprocess.run([*namespace, "true"], capture_output=True).returncode:
+        pytest.skip("no private mount namespace to mount a small filesystem in")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    # Slowed steps (0.2 s): the disk fills during epoch 1, before its checkpoint.
+    ablate = driven("ablate.model.lit:NormalEstimationModule.training_step", 0.2, "slow", "ablate", "budget=smoke",
+                    "trainer.max_epochs=3", *tiny_data, f"hydra.run.dir={disk / 'run'}")
+    done = subprocess.run([*namespace, "sh", "-c", FULL_DISK, str(disk), *ablate], cwd=REPO, capture_output=True,
+                          text=True, timeout=300, env=child_env())
+    if done.returncode == 97:
+        pytest.skip("tmpfs cannot be mounted here")
+    stderr = Path(f"{disk}.stderr").read_text()
+    after = Path(f"{disk}.after")
+    assert done.returncode == 2, stderr[-3000:]
+    summary = runs.read_summary(after)
+    assert summary.status == "failed" and "No space left on device" in summary.error, summary.error
+    assert f"{disk / 'run' / LAST}" in summary.error  # the first error: the checkpoint's write
+    assert checkpoint_epoch(after / LAST) == 0  # the last good one, whole
+    assert leftovers(after) == []
+    assert stderr.strip().splitlines()[-1].startswith("error: ") and "No space left on device" in stderr
 
 
 @pytest.mark.slow
@@ -415,8 +487,9 @@ def test_a_report_killed_or_interrupted_leaves_whole_files(tiny_data, tmp_path):
     assert command("ablate", *report, "--out", str(tmp_path / "whole")).returncode == 0
     killed = signalled("ablate.core.atomic:atomic_write", 3, "after:SIGKILL", *report, "--out", str(tmp_path / "killed"))
     assert killed.returncode == -signal.SIGKILL
-    written = sorted(p.name for p in (tmp_path / "killed").iterdir())
-    assert len(written) == 3 and "README.md" not in written and leftovers(tmp_path / "killed") == []
+    # The report's manifest first (core/written.py), then two of its files.
+    written = sorted(p.name for p in (tmp_path / "killed").iterdir() if p.name != MANIFEST)
+    assert len(written) == 2 and "README.md" not in written and leftovers(tmp_path / "killed") == []
 
     def whole(text: str) -> str:  # but for the time it was made
         return re.sub(r"\d{4}-\d\d-\d\dT[\d:+]+", "TIME", text)
@@ -431,15 +504,14 @@ def test_a_report_killed_or_interrupted_leaves_whole_files(tiny_data, tmp_path):
 def test_a_benchmark_build_interrupted_or_terminated_resumes_to_a_clean_build(tmp_path):
     params = ["data.n_points=1500", "data.n_eval=40"]
     clean = build_procedural(*params, f"data.root={tmp_path / 'clean'}")
-    for when, code in (("before:SIGINT", 130), ("after:SIGTERM", -signal.SIGTERM)):
+    for when, code in (("before:SIGINT", 130), ("after:SIGTERM", 143)):
         folder = tmp_path / when.replace(":", "-")
         # The 8th temporary file: the third cloud's .normals, made but not yet written.
         done = signalled("tempfile:mkstemp", 8, when, "build", *params, "data.progress=false", f"data.root={folder}")
         assert done.returncode == code, done.stderr[-2000:]
-        if code == 130:
-            assert last_line(done) == "interrupted"
-        else:
-            assert leftovers(folder) != []
+        # SIGTERM stops it as Ctrl-C does (issue 33: it was killed on the spot). Signalled as mkstemp
+        # returns, before the write's cleanup is armed: the rebuild removes that temporary file.
+        assert last_line(done) == "interrupted"
         assert not (folder / MARKER).exists()
         assert build_procedural(*params, f"data.root={folder}") == folder
         files = sorted(p.name for p in folder.iterdir())
@@ -477,6 +549,10 @@ def test_a_benchmark_build_interrupted_or_terminated_resumes_to_a_clean_build(tm
      r"^trainer.num_nodes=2: no other node can join this one \(MASTER_PORT is not set, and no SLURM or torchrun job "
      r"starts them\); set MASTER_ADDR .* on one machine leave trainer.num_nodes out$"),
     ("trainer.devices=1000", r"^trainer.devices=1000: the 4 training batches per epoch do not give each of 1000"),
+    # Grew to 22.9 GB until the kernel killed it, the summary left `running` (issue 33).
+    ("datamodule.patches_per_shape=1000000000000", r"^datamodule.patches_per_shape=1,000,000,000,000: an epoch's draw "
+     r"of that many patches from each of 8 training clouds would need about 5.12e\+05 GB of memory, more than the .* GB "
+     r"available; give datamodule.patches_per_shape <= [\d,]+$"),
 ])
 def test_training_settings_that_cannot_work_are_one_line_naming_the_key(tiny_data, tmp_path, monkeypatch, override, message):
     for name in ("MASTER_PORT", "SLURM_NTASKS", "LOCAL_WORLD_SIZE"):  # no launcher of other nodes (Lightning's detection)
@@ -487,6 +563,14 @@ def test_training_settings_that_cannot_work_are_one_line_naming_the_key(tiny_dat
         assert runs.read_summary(tmp_path).status == "failed"
     elif "strategy" in override:  # refused by the config's checks, before the folder was claimed
         assert not (tmp_path / runs.SUMMARY).exists()
+
+
+def test_a_benchmark_too_large_for_memory_is_refused_before_it_is_built(tmp_path):
+    """issue 33: data.n_points=1e8 built without bound (each cloud is sampled in memory)."""
+    with pytest.raises(BenchmarkConfigError, match=r"^data.n_points=1,000,000,000,000: building a cloud of that many "
+                                                   r"points would need about 2e\+05 GB of memory, more than the "):
+        build_procedural("data.n_points=1000000000000", "data.n_eval=40", f"data.root={tmp_path / 'b'}")
+    assert not (tmp_path / "b").exists()
 
 
 def test_compile_accepts_only_true_or_false_on_a_classic_run_too(tiny_data, tmp_path):
@@ -502,6 +586,10 @@ def test_launcher_settings_that_would_end_in_a_traceback_are_one_line(tiny_data,
     cases = [(["hydra/launcher=parallel", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs=0: expected 1 to 1024 runs at once"),
              (["hydra/launcher=parallel", "hydra.launcher.n_jobs=abc"], "hydra.launcher.n_jobs='abc': expected an integer"),
              (["hydra/launcher=parallel", "hydra.launcher.n_jobs=1000000"], "hydra.launcher.n_jobs=1000000: expected 1 to 1024"),
+             # joblib's "all CPUs but one", which the notes do not offer; a backend joblib ignored, or threads.
+             (["hydra/launcher=parallel", "hydra.launcher.n_jobs=-2"], "hydra.launcher.n_jobs=-2: expected 1 to 1024"),
+             (["hydra/launcher=parallel", "hydra.launcher.backend=foo"], "hydra.launcher.backend='foo': expected null or loky"),
+             (["hydra/launcher=parallel", "hydra.launcher.prefer=threads"], "hydra.launcher.prefer='threads': expected processes"),
              (["hydra/launcher=local", "hydra.launcher.timeout_min=0"], "hydra.launcher.timeout_min=0: expected an integer >= 1"),
              (["hydra/launcher=local", "hydra.launcher.mem_gb=-3"], "hydra.launcher.mem_gb=-3: expected a number"),
              # Each job's second task was the same run again, turned away by its lock in a log nobody reads.
@@ -561,6 +649,62 @@ def test_a_sweep_stopped_by_sigterm_stops_and_says_so(tiny_data, tmp_path):
                      "budget=smoke", *tiny_data, f"hydra.sweep.dir={sweep}")
     assert done.returncode == 143 and last_line(done) == "interrupted", done.stderr[-2000:]
     assert [runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY)] == ["interrupted"]  # seed 1 never began
+
+
+def sweep_workers(parent: int) -> list[int]:
+    """The worker processes joblib started for the sweep process ``parent``."""
+    return [int(pid) for pid in subprocess.run(["pgrep", "-P", str(parent), "-f", "popen_loky_posix"],
+                                               capture_output=True, text=True).stdout.split()]
+
+
+def running(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("hydra_plugins.hydra_joblib_launcher") is None,
+                    reason='the joblib launcher is not installed (pip install "ablate[launchers]")')
+@pytest.mark.parametrize(("sent", "code"), [("SIGINT", 130), ("SIGTERM", 143), ("SIGHUP", 129), ("SIGKILL", -9)])
+def test_a_parallel_sweep_stopped_by_a_signal_leaves_no_worker_and_every_run_recorded(tiny_data, tmp_path, sent, code):
+    """issue 33: joblib's workers trained on after their sweep was stopped by SIGTERM or killed, and
+    on Ctrl-C they were killed before they recorded their runs (left `running`). Now the sweep
+    passes the signal on to its workers and waits until each has recorded its run; a worker whose
+    sweep was killed stops itself. Ctrl-C at a terminal reaches the whole process group."""
+    sweep = tmp_path / "sweep"
+    args = ["-m", "hydra/launcher=parallel", "hydra.launcher.n_jobs=2", "seed=0,1", "budget=smoke",
+            "trainer.max_epochs=40", *tiny_data, f"hydra.sweep.dir={sweep}"]
+    parent = subprocess.Popen([sys.executable, "-m", "ablate", *args], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True, env=child_env(), start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while sum("epoch 2/" in p.read_text() for p in sweep.rglob("run.log")) < 2:  # both runs in their fit
+            assert parent.poll() is None and time.monotonic() < deadline, "the sweep ended before it was signalled"
+            time.sleep(0.05)
+        workers = sweep_workers(parent.pid)
+        assert len(workers) == 2
+        os.killpg(parent.pid, signal.SIGINT) if sent == "SIGINT" else os.kill(parent.pid, getattr(signal, sent))
+        stderr = parent.communicate(timeout=300)[1]
+    finally:
+        parent.kill() if parent.poll() is None else None
+    assert parent.returncode == code, stderr[-3000:]
+    if sent != "SIGKILL":
+        assert stderr.strip().splitlines()[-1] == (
+            "interrupted: the sweep stopped its 2 worker processes, each run begun is recorded as interrupted "
+            "(or complete); run the same command to resume"), stderr[-3000:]
+    deadline = time.monotonic() + 120  # a killed sweep's workers see it gone within a second, then record
+    while any(running(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(running(pid) for pid in workers)
+    assert sorted(runs.read_summary(p.parent).status for p in sweep.rglob(runs.SUMMARY)) == ["interrupted"] * 2
+    if sent == "SIGTERM":
+        again = command("ablate", *args)
+        assert again.returncode == 0, again.stderr[-2000:]
+        folders = [p.parent for p in sweep.rglob(runs.SUMMARY)]
+        assert all("resuming" in (f / "run.log").read_text() for f in folders)
+        assert [runs.read_summary(f).status for f in folders] == ["complete"] * 2
 
 
 @pytest.mark.slow

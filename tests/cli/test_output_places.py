@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -17,9 +18,12 @@ from ablate.cli.report import main as report_main
 from ablate.cli.sheet import main as sheet_main
 from ablate.data.benchmark import BenchmarkConfigError
 from ablate.core.config import ConfigError
+from ablate.core.written import MANIFEST
 from ablate.data.clouds import CloudFormatError
 from ablate.pipeline.predict import predict
 from ablate.runs.folder import RunFolderError
+from ablate.runs.schema import JOB_LOG
+from killing import killed_at
 from support import build_procedural, command, predict_cfg, run
 
 
@@ -83,6 +87,73 @@ def test_report_and_sheet_refuse_a_benchmark_or_a_run_folder_however_named(place
         assert sheet_main([str(places["run"]), "--out", str(out)]) == 2
         assert "--out" in capsys.readouterr().err
     _unchanged(places)
+
+
+def test_report_and_sheet_replace_only_what_ablate_wrote(places, tmp_path, capsys):
+    """issue 33: `ablate report` wrote over a hand-written README.md and table5.md, `ablate sheet
+    --out holiday.png` over an unrelated PNG. A report replaces only the files its manifest lists
+    unchanged; anything else is kept and the report refused, nothing written, unless --overwrite."""
+    out = tmp_path / "reports"
+    out.mkdir()
+    (out / "README.md").write_text("# my project\n")
+    (out / "table5.md").write_text("my own table 5\n")
+    report = ["--runs", str(places["run"].parent), "--out", str(out), "--table", "table1"]
+    assert report_main(report) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"error: {out / 'README.md'}: was not written by ablate, or was edited since; it is kept and nothing was "
+        "written: move it away, give --out a new folder, or --overwrite to replace it")
+    assert sorted(p.name for p in out.iterdir()) == ["README.md", "table5.md"]
+    (out / "README.md").unlink()
+    assert report_main(report) == 0  # table5.md is not one of this report's files: kept
+    assert (out / "table5.md").read_text() == "my own table 5\n"
+    assert report_main([*report[:-1], "table5"]) == 2 and "table5.md: was not written by ablate" in capsys.readouterr().err
+    def files(folder):  # but for the time each was built (in the provenance; the manifest's digests)
+        return {name: re.sub(rb"\d{4}-\d\d-\d\dT[\d:+]+", b"TIME", data) for name, data in _tree(folder).items()
+                if name != MANIFEST}
+
+    built = files(out)
+    assert report_main(report) == 0 and files(out) == built  # its own files, unchanged: replaced
+    (out / "table1.md").write_text((out / "table1.md").read_text() + "a note of mine\n")
+    assert report_main(report) == 2 and "table1.md: was not written by ablate, or was edited since" in capsys.readouterr().err
+    assert report_main([*report, "--overwrite"]) == 0 and files(out) == built
+    # Killed between two of its files: the next report, without --overwrite, finishes the same report.
+    (out / "table1.md").write_text("stale")
+    assert report_main([*report, "--overwrite"]) == 0
+    killed_at("ablate.core.written:atomic_write_bytes", 3, "before", "report", *report)
+    assert report_main(report) == 0 and files(out) == built
+
+    holiday = tmp_path / "holiday.png"
+    holiday.write_bytes(b"\x89PNG a photograph")
+    assert sheet_main([str(places["run"]), "--out", str(holiday)]) == 2
+    assert capsys.readouterr().err.strip() == (f"error: --out {holiday}: exists; a sheet replaces a file only when "
+                                                "asked: give --overwrite, or --out another file")
+    assert holiday.read_bytes() == b"\x89PNG a photograph"
+    assert sheet_main([str(places["run"]), "--out", str(holiday), "--overwrite"]) == 0
+    assert holiday.read_bytes().startswith(b"\x89PNG\r\n") and len(holiday.read_bytes()) > 1000
+
+
+def test_a_run_log_that_is_a_link_is_never_written_through(places, tmp_path):
+    """issue 33: run.log a link to a file outside plus force=true appended the whole log there, and
+    Hydra created the target of a dangling run.log link before ablate refused it. The log is now
+    opened at its first line, once the folder is judged (conf/config.yaml: delay)."""
+    config = ["+experiment=pca", "neighbors=8", "budget=smoke", *places["data"]]
+    outside = tmp_path / "outside.txt"
+    outside.write_text("mine\n")
+    copy = tmp_path / "run"
+    shutil.copytree(places["run"], copy)
+    (copy / JOB_LOG).unlink(missing_ok=True)
+    os.symlink(outside, copy / JOB_LOG)
+    done = command("ablate", *config, "force=true", f"hydra.run.dir={copy}")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert outside.read_text() == "mine\n"
+    assert not (copy / JOB_LOG).is_symlink() and "force=true: running" in (copy / JOB_LOG).read_text()
+    fresh = tmp_path / "fresh"
+    fresh.mkdir()
+    os.symlink(tmp_path / "made.txt", fresh / JOB_LOG)
+    done = command("ablate", *config, f"hydra.run.dir={fresh}")
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr[-2000:]
+    assert done.stderr.strip().splitlines()[-1].startswith(f"error: {fresh / JOB_LOG}: a symbolic link (to ")
+    assert not (tmp_path / "made.txt").exists()
 
 
 def test_force_empties_only_a_run_folder_of_this_config(places, tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from plyfile import PlyData, PlyElement
@@ -95,6 +97,25 @@ def test_wrong_shapes_and_non_finite_points_are_refused(tmp_path):
         read_cloud(tmp_path / "two.npz")
     with pytest.raises(CloudFormatError, match=r"cannot write \.txt"):
         write_normals(tmp_path / "out.txt", POINTS, POINTS)
+
+
+def test_arrays_that_cannot_be_a_cloud_are_refused_before_they_are_read(tmp_path):
+    """issue 33: a complex .npy was read with its imaginary part dropped (a Python warning); a
+    header claiming (1e10, 3) was a 40-line MemoryError traceback."""
+    np.save(tmp_path / "complex.npy", POINTS * (1 + 1j))
+    np.save(tmp_path / "objects.npy", POINTS.astype(object), allow_pickle=True)
+    np.savez(tmp_path / "complex.npz", points=POINTS * 1j)
+    with open(tmp_path / "huge.npy", "wb") as f:  # 64 bytes of data under a header of 240 GB
+        np.lib.format.write_array_header_1_0(f, {"descr": "<f8", "fortran_order": False, "shape": (10**10, 3)})
+        f.write(bytes(64))
+    cases = {"complex.npy": r"holds complex128 values; expected real coordinates \(float or integer\)$",
+             "objects.npy": r"holds object values; expected real coordinates",
+             "complex.npz": r"holds complex128 values",  # named tmp/complex.npz[points]
+             "huge.npy": r"its header claims 10,000,000,000 points \(240,000,000,000 bytes\) but the file holds 64 "
+                         r"bytes of them; the file is cut short or not an array of points$"}
+    for name, message in cases.items():
+        with pytest.raises(CloudFormatError, match=rf"^{re.escape(str(tmp_path / name))}(\[points\])?: {message}"):
+            read_cloud(tmp_path / name)
 
 
 def test_las_without_laspy_says_what_to_install(tmp_path):

@@ -76,8 +76,8 @@ def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_pa
     correct. The same folder with that checkpoint truncated: one line naming it and the way out."""
     config = ["budget=smoke", "trainer.max_epochs=3", *tiny_data]
     folder = tmp_path / "run"
-    # last.ckpt is written to a temporary file beside it, then renamed into place (AtomicCheckpointIO):
-    # killed once the second checkpoint's bytes are in that file, before the rename.
+    # last.ckpt is serialised, written to a temporary file beside it, then renamed into place
+    # (AtomicCheckpointIO): killed once the second checkpoint is serialised.
     killed_at("torch:save", 2, "after", *config, f"hydra.run.dir={folder}")
     assert checkpoint_epoch(folder / LAST) == 0  # the second save never landed; the first is intact
     corrupt = tmp_path / "corrupt"
@@ -105,7 +105,7 @@ def test_a_kill_while_a_checkpoint_is_written_or_a_corrupt_one(tiny_data, tmp_pa
 
 @pytest.mark.skipif(not Path("/dev/shm").is_dir(), reason="no tmpfs at /dev/shm")
 @pytest.mark.parametrize(("target", "when"), [
-    ("torch:save", "after"),  # the second checkpoint's bytes written, not yet renamed into place
+    ("torch:save", "after"),  # the second checkpoint serialised, its file not yet written
     # Where a writer that goes through $TMPDIR copies into the old file across filesystems: it was
     # truncated there (Lightning's own writer); a writer that renames in place never gets here.
     ("shutil:_fastcopy_sendfile", "before"),

@@ -16,7 +16,7 @@ from ablate.core.config import ConfigError
 from ablate.core.splits import SPLIT_LABELS
 from ablate.report import build_report
 from ablate.runs.catalogue import SPLITS, canonical
-from ablate.report.figures import GainPoint, axis_break, figure_of, gain_series, seed_gains, write_figure
+from ablate.report.figures import GainPoint, axis_break, figure_of, gain_series, seed_gains, figure_files
 from ablate.report.selectors import Column, Selector, TableConfig, TableSpec, override_key
 from ablate.report.tables import TableResult, build_table
 from runfolders import write_run
@@ -118,7 +118,9 @@ def _texts(ax) -> list[str]:
 def test_a_table_without_x_has_no_gain_figure(tmp_path):
     result = _built({"b": [12.0, 12.2], "c": [11.0, 11.2]})
     assert gain_series(result) == {}
-    assert [p.name for p in write_figure(result, tmp_path)] == ["t.png", "t.pdf"]
+    files = figure_files(result)
+    assert list(files) == ["t.png", "t.pdf"]
+    (tmp_path / "t.png").write_bytes(files["t.png"])
     _picture(tmp_path / "t.png")
 
 

@@ -101,6 +101,14 @@ def test_claim_refuses_another_config_and_an_unreadable_summary(tmp_path):
         for force in (False, True):
             with pytest.raises(runs.RunFolderError, match="holds another configuration's run"):
                 folder.claim("xyz", force=force)
+        # A newer ablate's run (issue 33: the message advised deleting it): upgrade, or another folder.
+        newer = {**json.loads((tmp_path / runs.SUMMARY).read_text()), "schema": 3}
+        atomic_write_text(tmp_path / runs.SUMMARY, json.dumps(newer))
+        for force in (False, True):
+            with pytest.raises(runs.RunFolderError) as refused:
+                folder.claim("abc", force=force)
+            assert str(refused.value) == (f"{tmp_path / runs.SUMMARY}: schema 3: this ablate reads 1 and 2; upgrade "
+                                          "ablate to read it, or give this run another folder (hydra.run.dir=...)")
         atomic_write_text(tmp_path / runs.SUMMARY, "{")
         with pytest.raises(runs.RunFolderError, match=r"summary.json: unreadable"):
             folder.claim("abc", force=False)

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import importlib
 import os
-import signal
 import sys
 from collections.abc import Callable
+
+from ablate.cli import stopping
 
 # name -> (module under ablate.cli, one line for `ablate --help`)
 SUBCOMMANDS = {
@@ -32,28 +33,10 @@ def prepare_process() -> None:
     # measured on 2 cores, a smoke run took 68 s instead of 8.5 s. Must be set before torch loads
     # OpenMP; an explicit setting by the user wins.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-    if hasattr(signal, "SIGHUP"):
-        signal.signal(signal.SIGHUP, _hang_up)
+    stopping.install()
     from ablate.runs.resolvers import register_resolvers
 
     register_resolvers()
-
-
-_hung_up = False  # once SIGHUP came: the SIGTERM it became exits 129, not 143
-
-
-def _hang_up(signum, frame) -> None:
-    """SIGHUP (the terminal closed) is taken as SIGTERM: in a fit or a prediction Lightning's
-    handler stops it, the run is recorded interrupted and the command exits 129; elsewhere the
-    process ends as SIGHUP (and SIGTERM) end it."""
-    global _hung_up
-    _hung_up = True
-    handler = signal.getsignal(signal.SIGTERM)
-    if callable(handler):
-        handler(signal.SIGTERM, frame)
-    else:
-        signal.signal(signal.SIGHUP, signal.SIG_DFL)
-        os.kill(os.getpid(), signal.SIGHUP)
 
 
 def guarded(body: Callable[[], int | None], interrupted: str = "interrupted", every_error: bool = False) -> int:
@@ -62,14 +45,14 @@ def guarded(body: Callable[[], int | None], interrupted: str = "interrupted", ev
     Bad settings, bad files and refused run folders (ValueError and its subclasses ConfigError and
     the format errors, RunFolderError, OSError) print ``error: MESSAGE`` and give 2; with
     ``every_error`` any other Exception too (a run, whose folder keeps the traceback). Ctrl-C
-    prints ``interrupted`` (or what the command says it left) and gives 130; a SIGTERM that
-    Lightning caught, likewise 143 (129 for a SIGHUP, which it catches as a SIGTERM).
+    prints ``interrupted`` (or what the command says it left) and gives 130; SIGTERM likewise
+    143 and SIGHUP 129 (:mod:`ablate.cli.stopping`).
     """
     try:
         return body() or 0
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         print(interrupted, file=sys.stderr)
-        return 130
+        return stop.code if isinstance(stop, stopping.Stopped) else 130
     except SystemExit as stop:
         code = signal_status(stop)
         if code is None:
@@ -91,11 +74,11 @@ def signal_status(stop: SystemExit) -> int | None:
     KeyboardInterrupt, and on SIGTERM with its SIGTERMException, a SystemExit that exits 0.
     """
     if isinstance(stop.__context__, KeyboardInterrupt):
-        return 130
+        return stop.__context__.code if isinstance(stop.__context__, stopping.Stopped) else 130
     exceptions = sys.modules.get("lightning.pytorch.utilities.exceptions")  # only Lightning raises it
     if exceptions is None or not isinstance(stop, exceptions.SIGTERMException):
         return None
-    return 129 if _hung_up else 143
+    return 129 if stopping.hung_up() else 143
 
 
 def _expected(err: Exception) -> bool:
@@ -156,8 +139,11 @@ def main() -> None:
         code = 1
     except (KeyboardInterrupt, SystemExit) as stop:
         # A signal before a command's own handler (imports, Hydra's composition) or in a sweep (-m).
-        code = 130 if isinstance(stop, KeyboardInterrupt) else signal_status(stop)
+        if isinstance(stop, stopping.Stopped):
+            code, message = stop.code, stop.message
+        else:
+            code, message = (130 if isinstance(stop, KeyboardInterrupt) else signal_status(stop)), "interrupted"
         if code is None:
             raise
-        print("interrupted", file=sys.stderr)
+        print(message, file=sys.stderr)
     sys.exit(code)

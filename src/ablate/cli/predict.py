@@ -30,7 +30,7 @@ def task(cfg: DictConfig) -> None:
 
     def body() -> None:
         points, normals, source = predict(cfg)
-        write_normals(Path(cfg.output), points, normals)
+        write_normals(Path(cfg.output), points, normals, overwrite=cfg.overwrite)
         log.info("%d normals from %s -> %s (%.1f s)", len(points), source, cfg.output, time.perf_counter() - start)
 
     output = OmegaConf.select(cfg, "output", throw_on_missing=False)

@@ -40,8 +40,9 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     parser.add_argument("--data", default=None, help="benchmark name (data.name) to report")
     parser.add_argument("--budget", default=None, help="budget name to report")
-    parser.add_argument("--replace", action="store_true",
-                        help="write over a report in --out built from runs this one lacks (refused otherwise)")
+    parser.add_argument("--overwrite", "--replace", action="store_true",
+                        help="write over a report in --out built from runs this one lacks, and over files there "
+                             "ablate did not write or that were edited since (both refused otherwise)")
     parser.add_argument("--claims", type=Path, default=None,
                         help="a claims file checked against the tables into claims.md (default: claims.yaml in --out)")
     return parser
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--out {args.out}: {protected}; give --out a folder outside it")
         try:
             report = build_report(runs, args.out, args.data, args.budget, args.from_csv, args.table,
-                                  args.config_dir, args.override, args.note, args.claims, args.replace)
+                                  args.config_dir, args.override, args.note, args.claims, args.overwrite)
         except pd.errors.ParserError as exc:  # an unusable results.csv
             raise ValueError(str(exc)) from None
         print(report.summary())

@@ -20,7 +20,8 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument("runs", type=Path, nargs="+", help="run folders (columns of the sheet)")
     parser.add_argument("--shapes", nargs="*", default=None, help="test shapes (rows; default: the first 3 of the first run)")
     parser.add_argument("--label", action="append", default=None, help="a column label per run (default: folder names)")
-    parser.add_argument("--out", type=Path, default=Path("reports/error_sheet.png"))
+    parser.add_argument("--out", type=Path, default=Path("reports/error_sheet.png"), help="a .png or .pdf file")
+    parser.add_argument("--overwrite", action="store_true", help="replace the file at --out if there is one")
     return parser
 
 
@@ -43,6 +44,9 @@ def main(argv: list[str] | None = None) -> int:
         protected = protected_folder(args.out, runs=True)
         if protected is not None:
             raise ValueError(f"--out {args.out}: {protected}; write the sheet elsewhere")
+        if (args.out.exists() or args.out.is_symlink()) and not args.overwrite:
+            raise ValueError(f"--out {args.out}: exists; a sheet replaces a file only when asked: give --overwrite, "
+                             "or --out another file")
         if len(labels) != len(args.runs):
             raise ValueError(f"{len(labels)} --label for {len(args.runs)} runs: give one --label per run")
         root, clouds, first = load_errors(args.runs[0], args.shapes)

@@ -14,7 +14,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from ablate.cli import guarded
+from ablate.cli import guarded, stopping
 from ablate.core.config import CONF_DIR
 
 CONFIG = "config"  # conf/config.yaml
@@ -65,8 +65,12 @@ def task(cfg: DictConfig) -> float:
         "hydra.yaml": OmegaConf.to_yaml(OmegaConf.create({"hydra": hydra_cfg})),
     }
     if hydra_cfg.mode == RunMode.MULTIRUN:
+        def run():
+            return run_experiment(cfg, run_dir, dict(hydra_cfg.runtime.choices), launch_files)
+
         try:
-            summary = run_experiment(cfg, run_dir, dict(hydra_cfg.runtime.choices), launch_files)
+            # A parallel sweep's worker: a signal ends the worker once its run is recorded.
+            summary = stopping.run_in_worker(run) if stopping.become_sweep_worker() else run()
         except Exception as error:  # noqa: BLE001 - the run folder holds the traceback (error.txt)
             # One failed job must not stop the sweep: it is recorded and reported.
             log.error("run %s failed: %s", run_dir, error)
@@ -97,5 +101,7 @@ def task(cfg: DictConfig) -> float:
 
 
 def main(argv: list[str]) -> int:
+    if {"-m", "--multirun"} & set(argv):
+        stopping.stop_workers_with_the_sweep()
     task()
     return 0

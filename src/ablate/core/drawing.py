@@ -269,12 +269,16 @@ def error_sheet(clouds: dict[str, tuple], errors: dict[str, dict[str, np.ndarray
     return fig
 
 
-def save(fig, path: Path, close: bool = True) -> None:
-    """Write a figure as PNG (150 dpi) or PDF, by the path's suffix, without a timestamp, so the
-    same numbers give the same file; close it unless ``close`` is False."""
-    suffix = Path(path).suffix.lstrip(".")
+def encode(fig, suffix: str, close: bool = True) -> bytes:
+    """A figure as PNG (150 dpi) or PDF bytes (``suffix`` png or pdf), without a timestamp, so the
+    same numbers give the same bytes; the figure is closed unless ``close`` is False."""
     buffer = BytesIO()
     fig.savefig(buffer, format=suffix, dpi=150, metadata={"CreationDate": None} if suffix == "pdf" else {"Software": None})
-    atomic_write_bytes(path, buffer.getvalue())
     if close:
         plt.close(fig)
+    return buffer.getvalue()
+
+
+def save(fig, path: Path, close: bool = True) -> None:
+    """Write a figure as PNG or PDF, by the path's suffix (:func:`encode`)."""
+    atomic_write_bytes(path, encode(fig, Path(path).suffix.lstrip("."), close))

@@ -31,6 +31,7 @@ import numpy as np
 
 from ablate.core import console
 from ablate.core.atomic import atomic_write_text, is_temporary, remove_leftovers
+from ablate.core.memory import refuse_beyond_memory
 from ablate.core.splits import TEST_LISTS
 from ablate.data import recipe
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
@@ -53,6 +54,9 @@ BUILD_LOCK = "ablate_benchmark.lock"  # held while a process builds or checks th
 log = logging.getLogger(__name__)
 
 Shape = tuple[np.ndarray, np.ndarray] | RoundedBox
+
+
+BUILD_BYTES_PER_POINT = 200
 
 
 class BenchmarkConfigError(ValueError):
@@ -294,6 +298,10 @@ def ensure_benchmark(data_cfg: Any) -> Path:
         raise BenchmarkConfigError(f"data config of kind {kind} needs non-empty train and test shape lists")
     if (root / MARKER).is_file():  # built: the marker is written last, atomically
         return _built(root, kind, data_cfg, args)
+    # A cloud is sampled, and its noisy variants made, in memory: about 200 bytes a point at its
+    # peak (measured: 380 MB building 1.5 million points).
+    refuse_beyond_memory("data.n_points", args["n_points"], BUILD_BYTES_PER_POINT, "building a cloud of that many points",
+                         error=BenchmarkConfigError)
     # Two runs started at once on a fresh root (a parallel sweep's first jobs) build it once:
     # the second waits for the first's marker instead of racing it through the same files.
     # An OS file lock: a killed builder leaves no stale lock, and the next one resumes its build.

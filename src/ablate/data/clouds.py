@@ -9,6 +9,7 @@ optional extra). Writers: ``.normals`` (PCPNet's layout), ``.ply`` (x y z nx ny 
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -105,9 +106,30 @@ def _read_ply(path: Path) -> np.ndarray:
     return np.stack([vertex[axis] for axis in "xyz"], axis=1)
 
 
+def _check_npy_header(path: Path, stream, size: int) -> None:
+    """Refuse, before any of it is read, an .npy array (``stream``, ``size`` bytes) that cannot be
+    a cloud: values that are not real numbers (complex, objects, text, records), a shape other
+    than (N, 3), or more data than the file holds (a header claiming (1e10, 3) was a MemoryError)."""
+    version = np.lib.format.read_magic(stream)
+    read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+    shape, _, dtype = read(stream)
+    if dtype.kind not in "fiu":
+        raise CloudFormatError(f"{path}: holds {dtype} values; expected real coordinates (float or integer)")
+    if len(shape) != 2 or shape[1] != 3:
+        raise CloudFormatError(f"{path}: expected an (N, 3) array of points with N >= 1, got shape {shape}")
+    claimed, held = math.prod(shape) * dtype.itemsize, size - stream.tell()
+    if claimed > held:
+        raise CloudFormatError(f"{path}: its header claims {shape[0]:,} points ({claimed:,} bytes) but the file holds "
+                               f"{held:,} bytes of them; the file is cut short or not an array of points")
+
+
 def _read_npy(path: Path) -> np.ndarray:
     try:
+        with open(path, "rb") as stream:
+            _check_npy_header(path, stream, path.stat().st_size)
         return np.load(path, allow_pickle=False)
+    except CloudFormatError:
+        raise
     except (ValueError, OSError, EOFError) as err:
         raise CloudFormatError(f"{path}: not a readable .npy array ({str(err).splitlines()[0]})") from None
 
@@ -116,14 +138,18 @@ def _read_npz(path: Path) -> np.ndarray:
     try:
         with np.load(path, allow_pickle=False) as archive:
             names = list(archive.files)
-            if len(names) == 1:
-                return archive[names[0]]
-            for name in ("points", "xyz", "pos"):
-                if name in names:
-                    return archive[name]
-    except (ValueError, OSError, EOFError) as err:
+            chosen = names[0] if len(names) == 1 else next((n for n in ("points", "xyz", "pos") if n in names), None)
+            if chosen is None:
+                raise CloudFormatError(f"{path}: .npz with arrays {names}: expected one array, or one named points, "
+                                       "xyz or pos")
+            member = f"{chosen}.npy"
+            with archive.zip.open(member) as stream:
+                _check_npy_header(Path(f"{path}[{chosen}]"), stream, archive.zip.getinfo(member).file_size)
+            return archive[chosen]
+    except CloudFormatError:
+        raise
+    except (ValueError, OSError, EOFError, KeyError) as err:
         raise CloudFormatError(f"{path}: not a readable .npz archive ({str(err).splitlines()[0]})") from None
-    raise CloudFormatError(f"{path}: .npz with arrays {names}: expected one array, or one named points, xyz or pos")
 
 
 def _read_las(path: Path) -> np.ndarray:
@@ -138,14 +164,16 @@ def _read_las(path: Path) -> np.ndarray:
     return np.stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)], axis=1)
 
 
-def check_output(path: str | Path, inputs: tuple[Path, ...] = ()) -> Path:
+def check_output(path: str | Path, inputs: tuple[Path, ...] = (), overwrite: bool = False) -> Path:
     """``path`` if normals can be written there (a known extension, not a folder, its parent a
     folder or creatable), else CloudFormatError: checked before the normals are computed.
 
     Never one of ``inputs`` (the cloud being read), nor a file inside a benchmark, mesh or run
     folder (data/protected.py), nor an existing file that holds anything but normals as this
     function's writer writes them (a mesh, a cloud, another array): outputs never replace what
-    they were computed from, a benchmark's ground truth, a run's results or a file of the user's."""
+    they were computed from, a benchmark's ground truth, a run's results or a file of the user's.
+    An existing file of normals is replaced only with ``overwrite``: a float32 (N, 3) cloud, an
+    oriented PLY or another tool's normals read just as ablate's do."""
     path = Path(path)
     for source in inputs:
         if resolved(path) == resolved(source) or (path.exists() and Path(source).exists() and path.samefile(source)):
@@ -163,6 +191,9 @@ def check_output(path: str | Path, inputs: tuple[Path, ...] = ()) -> Path:
     if held is not None:
         raise CloudFormatError(f"{path}: exists and holds {held}, not normals as ablate writes them; predict replaces "
                                "only such a file: delete it or give output= another file")
+    if path.is_file() and not overwrite:
+        raise CloudFormatError(f"{path}: exists; predict replaces a file only when asked: give overwrite=true, or "
+                               "output= another file")
     parent = next((p for p in resolved(path).parents if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise CloudFormatError(f"{path}: {parent} is a file, not a folder")
@@ -204,9 +235,10 @@ def _not_normals(path: Path) -> str | None:
     return None if properties == PLY_PROPERTIES else f"vertices with the properties {', '.join(properties)}"
 
 
-def write_normals(path: str | Path, points: np.ndarray, normals: np.ndarray) -> None:
-    """Write normals (N, 3) by extension: .normals (text, PCPNet), .ply (with the points), .npy."""
-    path = check_output(path)
+def write_normals(path: str | Path, points: np.ndarray, normals: np.ndarray, overwrite: bool = False) -> None:
+    """Write normals (N, 3) by extension: .normals (text, PCPNet), .ply (with the points), .npy;
+    an existing file only with ``overwrite`` (:func:`check_output`)."""
+    path = check_output(path, overwrite=overwrite)
     suffix = path.suffix.lower()
     normals = np.asarray(normals, dtype=np.float32)
     if suffix == ".normals":

@@ -7,7 +7,9 @@ from typing import Any, NamedTuple
 
 from omegaconf import DictConfig, OmegaConf
 
+from ablate.core.memory import refuse_beyond_memory
 from ablate.core.config import FOLDER_NAMES, ConfigError, boolean, choice, integer, number, plain_name
+from ablate.data.recipe import NOISE_LEVELS
 from ablate.geometry.jet import ORDERS, num_coefficients
 from ablate.model.backbone import STN_INITS
 from ablate.model.losses import NEIGHBOR_TARGETS, NORMAL_FORMS, TRANSFORM_FORMS
@@ -149,6 +151,9 @@ def _check_precision(cfg: DictConfig) -> None:
 # running the command again (ddp). ddp_spawn and ddp_fork train in child processes whose
 # trainer state never returns to the process that writes the run folder.
 STRATEGIES = ("auto", "ddp")
+# An epoch's draw holds each patch's (cloud, point) pair, its shuffle and their copies: measured
+# 48 bytes a patch (numpy, 20 million patches); 64 leaves room for the batch plan's.
+BYTES_PER_DRAWN_PATCH = 64
 
 
 def _check_strategy(cfg: DictConfig) -> None:
@@ -193,7 +198,11 @@ def validate(cfg: DictConfig) -> None:
         integer(cfg, "train_scale", 1, hint=" (the budget's epochs and LR milestones times this)")
         integer(cfg, "trainer.max_epochs", 1)
         integer(cfg, "datamodule.batch_size", 2, hint=" (BatchNorm needs at least 2 patches per batch)")
-        integer(cfg, "datamodule.patches_per_shape", 1)
+        patches = integer(cfg, "datamodule.patches_per_shape", 1)
+        # Each training shape in its clean and noisy variants (a built benchmark's training list).
+        clouds = len(OmegaConf.select(cfg, "data.train") or ()) * (1 + len(NOISE_LEVELS)) or 1
+        refuse_beyond_memory("datamodule.patches_per_shape", patches, clouds * BYTES_PER_DRAWN_PATCH,
+                             f"an epoch's draw of that many patches from each of {clouds} training clouds")
         _check_precision(cfg)
         _check_components(cfg)
         _check_optimizer(cfg)

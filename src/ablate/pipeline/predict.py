@@ -89,6 +89,9 @@ def _worker_start() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle: it ends the pool
+    # The pool ends its workers with SIGTERM: they end silently, not as the parent does (ablate.cli.stopping).
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
     if sys.platform == "linux":  # the parent killed (SIGTERM, SIGKILL): end now, not later with a broken-pipe traceback
         import ctypes
 
@@ -154,7 +157,8 @@ def predict(cfg: DictConfig) -> tuple[np.ndarray, np.ndarray, str]:
                           "while it is computed); the default 64 is the fastest on a CPU")
     precision = inference_precision(cfg)
     orient_neighbors = integer(cfg, "orient_neighbors", 1) if boolean(cfg, "orient") else None
-    check_output(cfg.output, inputs=(Path(cfg.input),))  # before the normals are computed, not after
+    # Before the normals are computed, not after.
+    check_output(cfg.output, inputs=(Path(cfg.input),), overwrite=boolean(cfg, "overwrite"))
     points = read_cloud(cfg.input)
     # CGAL's search does not stop at the cloud's size (orient_neighbors=1e8 on 3,000 points: over 10 min).
     if orient_neighbors is not None and orient_neighbors >= len(points):

@@ -14,13 +14,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from ablate.core.atomic import atomic_write_text
 from ablate.core.config import ConfigError
+from ablate.core.written import write_files
 
 from .claims import CLAIMS_CSV, CLAIMS_MD, CLAIMS_YAML, claims_markdown, evaluate_claims, read_claims
 from ablate.runs.catalogue import choose_benchmark, filter_benchmark, load_runs, ordered, read_results_csv, single_variant
-from .figures import write_figure
-from .render import failed_lines, provenance, write_readme, write_table
+from .figures import figure_files
+from .render import NOTES, failed_lines, provenance, readme_text, table_files
 from .selectors import TableConfig, override_key
 from .tables import TableResult, build_table
 
@@ -104,15 +104,12 @@ def _refuse_clashes(specs, overrides) -> None:
                                   f"table/{spec.name}.yaml; report that table without it")
 
 
-def write_claims(built: list[TableResult], path: Path, out: Path) -> list[Path]:
-    """claims.md and claims.csv in ``out`` from the claims file at ``path`` (none: nothing written)."""
+def claims_files(built: list[TableResult], path: Path) -> dict[str, bytes]:
+    """claims.md and claims.csv from the claims file at ``path`` (none there: no files)."""
     if not path.is_file():
-        return []
+        return {}
     frame = evaluate_claims(read_claims(path), built, path)
-    paths = [out / CLAIMS_MD, out / CLAIMS_CSV]
-    atomic_write_text(paths[0], claims_markdown(frame))
-    atomic_write_text(paths[1], frame.to_csv(index=False))
-    return paths
+    return {CLAIMS_MD: claims_markdown(frame).encode(), CLAIMS_CSV: frame.to_csv(index=False).encode()}
 
 
 def _refuse_clobbering(out: Path, results: pd.DataFrame) -> None:
@@ -126,18 +123,18 @@ def _refuse_clobbering(out: Path, results: pd.DataFrame) -> None:
         before = set(read_results_csv(previous)[1]["run_dir"])
     except (ValueError, pd.errors.ParserError) as err:
         raise ValueError(f"--out {out}: holds a results.csv that cannot be read ({str(err).splitlines()[0]}); give "
-                         "--out a new folder, or --replace to write over it") from None
+                         "--out a new folder, or --overwrite to write over it") from None
     lost = before - set(results["run_dir"])
     if lost:
         raise ValueError(f"--out {out}: holds a report of {len(before)} runs that this one would replace, losing "
                          f"{len(lost)} of them (e.g. {sorted(lost)[0]}); give --out a new folder, add the old runs "
-                         f"(--from-csv {previous}), or --replace to write over it on purpose")
+                         f"(--from-csv {previous}), or --overwrite to write over it on purpose")
 
 
 def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | None = None, budget: str | None = None,
                  from_csv: Path | None = None, tables: list[str] | None = None,
                  config_dirs: list[Path] = (), overrides: list[str] = (), note: str | None = None,
-                 claims: Path | None = None, replace: bool = False) -> Report:
+                 claims: Path | None = None, overwrite: bool = False) -> Report:
     """Read the runs (and/or a results.csv), build the tables and write all report files.
 
     runs_dir: a folder of run folders, or several (read as one);
@@ -146,7 +143,8 @@ def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | 
     overrides: applied to every column's config (as they were to the sweep's command line);
     note: a line for the provenance (e.g. where the runs come from);
     claims: a claims file (default: ``claims.yaml`` in ``out``, if there): claims.md and claims.csv;
-    replace: write over a report in ``out`` built from runs this one lacks (refused otherwise).
+    overwrite: write over a report in ``out`` built from runs this one lacks, and over files there
+    that ablate did not write or that were edited since (both refused otherwise, nothing written).
     """
     if runs_dir is None and from_csv is None:
         runs_dir = Path("runs")
@@ -176,13 +174,14 @@ def build_report(runs_dir: Path | Sequence[Path] | None, out: Path, data: str | 
     if overrides:
         note = "; ".join(n for n in (note, f"every column composed with {' '.join(overrides)}") if n)
     out = Path(out)
-    if not replace:
+    if not overwrite:
         _refuse_clobbering(out, results)
-    out.mkdir(parents=True, exist_ok=True)
     prov = provenance(results, status, source, note)
-    files = [path for result in built for path in (*write_table(result, prov, out), *write_figure(result, out))]
-    results_csv = out / "results.csv"
-    atomic_write_text(results_csv, results.to_csv(index=False))
-    files += [results_csv, *write_claims(built, Path(claims) if claims else out / CLAIMS_YAML, out),
-              write_readme(built, prov, out)]
-    return Report(built, failed_lines(status), int((status["status"] == "malformed").sum()), len(status), note, files)
+    files = {name: data for result in built for name, data in (*table_files(result, prov).items(),
+                                                               *figure_files(result).items())}
+    files["results.csv"] = results.to_csv(index=False).encode()
+    files.update(claims_files(built, Path(claims) if claims else out / CLAIMS_YAML))
+    files["README.md"] = readme_text(built, prov, notes=(out / NOTES).exists(), claims=CLAIMS_MD in files).encode()
+    # Only the files of earlier reports are replaced: a hand-written README.md or table5.md is kept.
+    paths = write_files(out, files, overwrite, way_out="give --out a new folder")
+    return Report(built, failed_lines(status), int((status["status"] == "malformed").sum()), len(status), note, paths)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from pathlib import Path
 from typing import NamedTuple
 
 import matplotlib.pyplot as plt
@@ -20,7 +19,7 @@ from matplotlib.colors import ListedColormap, LogNorm
 from matplotlib.ticker import FormatStrFormatter, NullLocator
 
 from ablate.core.splits import SPLIT_LABELS
-from ablate.core.drawing import save
+from ablate.core.drawing import encode
 
 from .tables import DECIMALS, TableResult, rows_of
 
@@ -104,14 +103,13 @@ def _value_text(mark: ColumnMarks) -> str:
     return f"{mark.mean:.2f}" + (f" ± {mark.std:.2f}" if len(mark.seeds) > 1 else "")
 
 
-def write_figure(result: TableResult, out: Path) -> list[Path]:
-    """<name>.png and <name>.pdf (figure_of); returns their paths, and those of the gain figure
-    (:func:`write_gain_figure`) when the table's columns declare x."""
+def figure_files(result: TableResult) -> dict[str, bytes]:
+    """{file name: bytes} of <name>.png and <name>.pdf (figure_of), and of the gain figure
+    (:func:`gain_figure_files`) when the table's columns declare x."""
     fig = figure_of(result)
-    paths = [out / f"{result.spec.name}.png", out / f"{result.spec.name}.pdf"]
-    save(fig, paths[0], close=False)
-    save(fig, paths[1])
-    return paths + write_gain_figure(result, out)
+    name = result.spec.name
+    return {f"{name}.png": encode(fig, "png", close=False), f"{name}.pdf": encode(fig, "pdf"),
+            **gain_figure_files(result)}
 
 
 def figure_of(result: TableResult):
@@ -250,13 +248,13 @@ def gain_series(result: TableResult) -> dict[str, list[GainPoint]]:
     return {series: sorted(points, key=lambda p: p.x) for series, points in lines.items()}
 
 
-def write_gain_figure(result: TableResult, out: Path) -> list[Path]:
+def gain_figure_files(result: TableResult) -> dict[str, bytes]:
     """<name>_gain.png and .pdf: per series, its gain over the baseline (mean over seeds, seed std
-    as error bar; hollow: fewer seeds than the table's) against x; [] for a table without x."""
+    as error bar; hollow: fewer seeds than the table's) against x; none for a table without x."""
     spec = result.spec
     lines = gain_series(result)
     if not lines:
-        return []
+        return {}
     xs = sorted({c.x for c in spec.columns if c.x is not None})
     fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
     ax.axhline(0.0, color="0.3", lw=0.8, ls="--", zorder=1)
@@ -300,7 +298,5 @@ def write_gain_figure(result: TableResult, out: Path) -> list[Path]:
     if partial:
         ax.plot([], [], "o", ms=7, color="0.3", mfc="white", mew=1.5, label=f"hollow: fewer than {spec.expected_seeds} seeds")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    paths = [out / f"{spec.name}{GAIN_SUFFIX}.png", out / f"{spec.name}{GAIN_SUFFIX}.pdf"]
-    save(fig, paths[0], close=False)
-    save(fig, paths[1])
-    return paths
+    return {f"{spec.name}{GAIN_SUFFIX}.png": encode(fig, "png", close=False),
+            f"{spec.name}{GAIN_SUFFIX}.pdf": encode(fig, "pdf")}

@@ -12,7 +12,6 @@ import numpy as np
 import pandas as pd
 
 from ablate.core.config import ConfigError
-from ablate.core.atomic import atomic_write_text
 from ablate.runs import git_commit
 
 from ablate.core.splits import SPLIT_LABELS
@@ -365,17 +364,14 @@ def table_csv(result: TableResult) -> pd.DataFrame:
     return pd.concat([t.numbers.assign(metric=m) for m, t in result.metrics.items()], ignore_index=True)
 
 
-def write_table(result: TableResult, prov: Provenance, out: Path) -> list[Path]:
-    """Write <name>.md, .tex, .csv (and <name>_significance.csv); return the paths."""
+def table_files(result: TableResult, prov: Provenance) -> dict[str, bytes]:
+    """{file name: bytes} of <name>.md, .tex, .csv (and <name>_significance.csv)."""
     name = result.spec.name
-    paths = [out / f"{name}.md", out / f"{name}.tex", out / f"{name}.csv"]
-    atomic_write_text(paths[0], table_markdown(result, prov))
-    atomic_write_text(paths[1], table_latex(result, prov))
-    atomic_write_text(paths[2], table_csv(result).to_csv(index=False))
+    files = {f"{name}.md": table_markdown(result, prov), f"{name}.tex": table_latex(result, prov),
+             f"{name}.csv": table_csv(result).to_csv(index=False)}
     if not result.significance.empty:
-        paths.append(out / f"{name}_significance.csv")
-        atomic_write_text(paths[-1], result.significance.to_csv(index=False))
-    return paths
+        files[f"{name}_significance.csv"] = result.significance.to_csv(index=False)
+    return {file: text.encode() for file, text in files.items()}
 
 
 def failed_lines(status: pd.DataFrame) -> list[str]:
@@ -388,12 +384,13 @@ def failed_lines(status: pd.DataFrame) -> list[str]:
 NOTES = "notes.md"
 
 
-def write_readme(results: list[TableResult], prov: Provenance, out: Path) -> Path:
-    """reports/README.md: provenance, the tables, what is missing, which runs failed, all runs."""
+def readme_text(results: list[TableResult], prov: Provenance, notes: bool, claims: bool) -> str:
+    """reports/README.md: provenance, the tables, what is missing, which runs failed, all runs;
+    with links to the hand-written notes.md and the claims.md beside it where there are."""
     parts = ["# ablate report", "", *(f"- {line}" for line in prov.lines), ""]
-    if (out / NOTES).exists():  # hand-written beside the generated files (reports/notes.md)
+    if notes:
         parts += [f"What the results say, and how each was made: [{NOTES}]({NOTES}) (hand-written).", ""]
-    if (out / CLAIMS_MD).exists():  # written just before, from the hand-written claims.yaml
+    if claims:
         parts += [f"Each claim made of these tables, with its test and verdict: [{CLAIMS_MD}]({CLAIMS_MD}).", ""]
     parts += ["## Tables", ""]
     for result in results:
@@ -405,6 +402,4 @@ def write_readme(results: list[TableResult], prov: Provenance, out: Path) -> Pat
     parts += ["", "## Failed or incomplete runs", "", _list(failed_lines(prov.runs), "None."),
               "", "## Runs", "", prov.runs.to_markdown(index=False) if len(prov.runs) else
               "No run folders.", ""]
-    path = out / "README.md"
-    atomic_write_text(path, "\n".join(parts))
-    return path
+    return "\n".join(parts)

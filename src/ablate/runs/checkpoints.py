@@ -14,6 +14,7 @@ uninterrupted run; one taken at an epoch end is (tests/pipeline/test_faults.py).
 
 from __future__ import annotations
 
+import io
 import pickle
 import zipfile
 from pathlib import Path
@@ -23,7 +24,7 @@ import torch
 from lightning.fabric.plugins import TorchCheckpointIO
 from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
-from ablate.core.atomic import atomic_write
+from ablate.core.atomic import atomic_write_bytes
 
 from ablate.runs.folder import RunFolderError
 
@@ -37,7 +38,11 @@ class AtomicCheckpointIO(TorchCheckpointIO):
     def save_checkpoint(self, checkpoint: dict[str, Any], path, storage_options: Any | None = None) -> None:
         if storage_options is not None:
             raise TypeError(f"{type(self).__name__} takes no storage_options (got {storage_options!r})")
-        atomic_write(Path(path), lambda f: torch.save(checkpoint, f))
+        # Serialised in memory first: on a full disk torch's zip writer fails with "unexpected pos"
+        # (a RuntimeError); the file's own write names the disk and the file.
+        buffer = io.BytesIO()
+        torch.save(checkpoint, buffer)
+        atomic_write_bytes(Path(path), buffer.getbuffer())
 
 
 class IdentityStamp(Callback):

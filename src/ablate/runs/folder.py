@@ -27,7 +27,7 @@ from ablate.core.atomic import atomic_write_bytes, atomic_write_text, is_tempora
 from ablate.core.metrics import summarize
 from .provenance import now
 from .identity import flat_settings, identity_hash
-from .schema import ERROR, JOB_LOG, LAUNCH_DIR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, SUMMARY, Summary, load_summary, read_summary, write_summary
+from .schema import ERROR, JOB_LOG, LAUNCH_DIR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, NewerSchemaError, SUMMARY, Summary, load_summary, read_summary, write_summary
 
 
 # What the evaluation can give: an unoriented angle error in degrees, a share of points.
@@ -257,7 +257,12 @@ class RunFolder:
         path = self.path / SUMMARY
         summary = None
         if path.exists() or path.is_symlink():
-            summary = read_summary(self.path)
+            try:
+                summary = load_summary(self.path)
+            except NewerSchemaError as err:  # a newer ablate's run: never advise deleting it
+                raise RunFolderError(f"{err}, or give this run another folder (hydra.run.dir=...)") from None
+            except ValueError:
+                summary = None
             if summary is None:
                 raise RunFolderError(
                     f"{path}: unreadable, so it is unknown which config this folder holds; "

@@ -74,8 +74,9 @@ class Summary:
             if not isinstance(values.get(key), kind):
                 raise ValueError(f"{where}: {key} = {values.get(key)!r}: expected {kind.__name__}")
         if values["schema"] not in (1, SCHEMA_VERSION):
-            raise ValueError(f"{where}: schema {values['schema']!r}: this ablate reads 1 and {SCHEMA_VERSION}; "
-                             "upgrade ablate to read it")
+            newer = isinstance(values["schema"], int) and values["schema"] > SCHEMA_VERSION
+            raise (NewerSchemaError if newer else ValueError)(
+                f"{where}: schema {values['schema']!r}: this ablate reads 1 and {SCHEMA_VERSION}; upgrade ablate to read it")
         for key in ("data", "choices"):
             if values.get(key) is None:
                 values[key] = {}
@@ -99,6 +100,10 @@ class Summary:
         if self.provenance is not None and self.provenance.get("dirty") is not None:
             return bool(self.provenance["dirty"])
         return None if not self.git_commit else self.git_commit.endswith("+dirty")
+
+
+class NewerSchemaError(ValueError):
+    """A summary written by a newer ablate: a run to keep, which this one cannot read."""
 
 
 def read_summary(run_dir: Path) -> Summary | None:

@@ -62,8 +62,14 @@ def check_launcher(config: DictConfig) -> None:
     try:
         if target.endswith(".JoblibLauncher"):
             jobs = integer(config, "hydra.launcher.n_jobs", hint=" (runs at once: 1 to 1024, or -1: one per CPU)")
-            if jobs == 0 or abs(jobs) > 1024:
+            if not (1 <= jobs <= 1024 or jobs == -1):  # joblib's -2 (all CPUs but one) and below are not offered
                 raise ConfigError(f"hydra.launcher.n_jobs={jobs}: expected 1 to 1024 runs at once (or -1: one per CPU)")
+            # Each run in a process of its own, which the sweep stops on a signal (ablate.cli.stopping).
+            for key, allowed in (("backend", (None, "loky")), ("prefer", ("processes",))):
+                if launcher.get(key) not in allowed:
+                    raise ConfigError(f"hydra.launcher.{key}={launcher.get(key)!r}: expected "
+                                      f"{' or '.join('null' if a is None else a for a in allowed)} (each run in a process "
+                                      "of its own, which the sweep stops on a signal)")
         if target.endswith((".LocalLauncher", ".SlurmLauncher")):
             for key in ("timeout_min", "nodes", "tasks_per_node"):
                 integer(config, f"hydra.launcher.{key}", 1)
