@@ -156,6 +156,20 @@ def test_a_run_log_that_is_a_link_is_never_written_through(places, tmp_path):
     assert not (tmp_path / "made.txt").exists()
 
 
+def test_a_setting_out_of_range_is_refused_on_a_complete_run_too(places, tmp_path):
+    """issue 33: checkpoint.every_n_train_steps=-3 was accepted on a complete run (skipped unchecked)
+    and refused on a new one: the config is checked before its folder is claimed, whatever is there."""
+    copy = tmp_path / "run"
+    shutil.copytree(places["run"], copy)
+    before = _tree(copy)
+    result = command("ablate", "+experiment=pca", "neighbors=8", "budget=smoke", *places["data"],
+                     "checkpoint.every_n_train_steps=-3", f"hydra.run.dir={copy}")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines()[-1] == (
+        "error: checkpoint.every_n_train_steps=-3: expected an integer >= 1 or null (checkpoints at epoch ends only)")
+    assert _tree(copy) == before
+
+
 def test_force_empties_only_a_run_folder_of_this_config(places, tmp_path):
     mine = tmp_path / "mine"
     mine.mkdir()
