@@ -140,6 +140,14 @@ def test_cli_formats_parse_back(runs_dir, capsys):
     assert capsys.readouterr().out.startswith("| run")
 
 
+def test_diff_pairs_no_shapes_evaluated_on_other_points(runs_dir, small_data, tmp_path):
+    """issue 36: runs evaluated on 250 and on 16 points a shape were paired without a word."""
+    run(["+experiment=pca", "neighbors=18", "budget=smoke", *small_data, "datamodule.eval_points=8"], tmp_path / "few")
+    test = diff(runs_dir / "a", tmp_path / "few").splitlines()[-1]
+    assert test.startswith("consistency over shapes") and test.endswith(
+        "n/a (A was evaluated on 16 points a shape, B on 8: their per-shape errors do not pair)")
+
+
 def test_cli_table_show_diff_and_errors(runs_dir, capsys):
     assert main(["--runs", str(runs_dir)]) == 0
     lines = capsys.readouterr().out.splitlines()

@@ -121,6 +121,10 @@ def diff(a: Path, b: Path) -> str:
             "training would repeat it: compare seeds with ablate report)")
     if benchmark_id(sa.identity) != benchmark_id(sb.identity):
         return "\n".join([*lines, f"{test}: n/a (the runs are on different benchmarks: their shapes do not pair)"])
+    points = [(s.settings or {}).get("datamodule.eval_points") for s in (sa, sb)]
+    if points[0] != points[1]:  # a shape's RMSE over 250 points against one over 16: not the same quantity
+        return "\n".join([*lines, f"{test}: n/a (A was evaluated on {points[0]} points a shape, B on {points[1]}: "
+                                   "their per-shape errors do not pair)"])
     shape_rmse = [s.metrics.set_index(["split", "shape"])["rmse"] for s in states.values()]
     n_pairs, p = paired_test(*shape_rmse)
     result = f"p n/a (fewer than {MIN_PAIRS} non-tied pairs)" if math.isnan(p) else f"p = {p:.4g}"
