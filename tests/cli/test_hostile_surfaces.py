@@ -692,7 +692,7 @@ def test_a_parallel_sweep_stopped_by_a_signal_leaves_no_worker_and_every_run_rec
     assert parent.returncode == code, stderr[-3000:]
     if sent != "SIGKILL":
         assert stderr.strip().splitlines()[-1] == (
-            "interrupted: the sweep stopped its 2 worker processes, each run begun is recorded as interrupted "
+            "interrupted: the sweep stopped its worker processes, each run begun is recorded as interrupted "
             "(or complete); run the same command to resume"), stderr[-3000:]
     deadline = time.monotonic() + 120  # a killed sweep's workers see it gone within a second, then record
     while any(running(pid) for pid in workers) and time.monotonic() < deadline:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import sys
 import threading
 import time
 from pathlib import Path
@@ -85,7 +86,7 @@ def _sweep_signalled(signum, frame) -> None:
     if signum == signal.SIGHUP:
         _hung_up = True
     workers = _workers()
-    if not workers:  # the basic launcher: the runs are in this process, stopped as a single run is
+    if not workers and not _started_workers():  # the basic launcher: the runs are in this process, stopped as a single run is
         if signum == signal.SIGINT:
             raise Stopped(signal.SIGINT)
         if signal.getsignal(signal.SIGTERM) is not _sweep_signalled:
@@ -103,12 +104,18 @@ def _sweep_signalled(signum, frame) -> None:
     for pid in alive:
         _send(pid, signal.SIGKILL)
     ended = len(workers) - len(alive)
-    message = (f"interrupted: the sweep stopped its {len(workers)} worker process{'es' if len(workers) > 1 else ''}, each run begun "
-               f"is recorded as interrupted (or complete); {RESUME}")
+    message = f"interrupted: the sweep stopped its worker processes, each run begun is recorded as interrupted (or complete); {RESUME}"
     if alive:
         message = (f"interrupted: {ended} of the sweep's {len(workers)} worker processes stopped in {WORKER_STOP_S} s "
                    f"and were killed; their runs resume from their last checkpoint; {RESUME}")
     raise Stopped(signal.SIGHUP if _hung_up else signum, message)
+
+
+def _started_workers() -> bool:
+    """Whether this process started joblib's worker processes (loky's executor), which may all
+    have ended by now: Ctrl-C at a terminal reaches them too, and they can be done first."""
+    reusable = sys.modules.get("joblib.externals.loky.reusable_executor")
+    return getattr(reusable, "_executor", None) is not None
 
 
 def _workers() -> list[int]:
