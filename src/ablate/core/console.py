@@ -103,6 +103,48 @@ def progress(items: Sequence[T], what: str, unit: str, show: bool = True, every:
     log.info("%s: %d %ss in %s", what, total, unit, duration(time.monotonic() - start))
 
 
+class CountProgress:
+    """The progress of ``total`` units of work done in steps of any size (``update(n)``), for work
+    whose length is not known in advance (a prediction: a cloud of any size, a machine of any speed).
+
+    Nothing for work done within ``delay`` seconds. Past that, on a terminal a tqdm bar with the
+    rate and the time left; elsewhere (a log file, a pipe) a line at each tenth of the work done:
+    ``normals: 40,000/100,000 points (40%), 2,345 points/s, about 25.6 s left``. ``show=False``:
+    nothing.
+    """
+
+    def __init__(self, total: int, what: str, unit: str, show: bool = True, delay: float = 3.0):
+        self.total, self.what, self.unit, self.show, self.delay = total, what, unit, show, delay
+        self.done, self.tenths, self.bar = 0, 0, None
+        self.start = time.monotonic()
+
+    def __enter__(self) -> "CountProgress":
+        if self.show and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, desc=self.what, unit=self.unit, unit_scale=True, delay=self.delay)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+    def update(self, n: int) -> None:
+        self.done += n
+        if self.bar is not None:
+            self.bar.update(n)
+            return
+        tenths, elapsed = self.done * 10 // max(self.total, 1), time.monotonic() - self.start
+        passed, self.tenths = tenths > self.tenths, max(tenths, self.tenths)
+        # No line for a tenth done within the delay, nor for the last: the command's own line says it is done.
+        if not self.show or not passed or elapsed < self.delay or self.done >= self.total:
+            return
+        rate = self.done / elapsed
+        log.info("%s: %s/%s %ss (%d%%), %s %ss/s, about %s left", self.what, f"{self.done:,}", f"{self.total:,}",
+                 self.unit, 100 * self.done // self.total, f"{rate:,.0f}", self.unit,
+                 duration((self.total - self.done) / rate))
+
+
 TITLES = {"rmse": "RMSE (°)", "pgp5": "PGP5 (%)", "pgp10": "PGP10 (%)"}
 SCALE = {"rmse": 1.0, "pgp5": 100.0, "pgp10": 100.0}  # PGP is stored as a fraction, shown in percent
 

@@ -16,10 +16,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
-from tqdm import tqdm
 
 from ablate.pipeline.checks import check_jet_points, jet_order
 from ablate.core.config import ConfigError, boolean, integer
+from ablate.core.console import CountProgress
 from ablate.model.precision import inference_precision, networks_in
 
 if TYPE_CHECKING:
@@ -61,8 +61,7 @@ def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progres
     try:
         starts = range(0, len(points), chunk)
         done = pool.imap_unordered(_predict_chunk, starts) if pool else map(_predict_chunk, starts)
-        with tqdm(total=len(points), unit="pt", unit_scale=True, desc="normals",
-                  disable=None if progress else True) as bar:
+        with CountProgress(len(points), "normals", "point", show=progress) as bar:
             for query, chunk_normals, chunk_degenerate in done:
                 normals[query] = chunk_normals
                 spanning_no_plane += chunk_degenerate
