@@ -86,3 +86,16 @@ def test_a_results_csv_from_before_the_cpu_column_reads_with_the_cpu_not_recorde
     columns = pd.read_csv(tmp_path / "out" / "results.csv").columns.tolist()
     assert columns[columns.index("git_commit") + 1] == "cpu"
     assert report.tables[0].used["cpu"].isna().all()
+
+
+def test_a_loggers_folder_inside_a_run_is_no_run(tmp_path):
+    """issue 36: with logger=[tensorboard,csv] `ablate runs` listed the CSV logger's csv/ folder
+    (its metrics.csv) as a run with "no summary"."""
+    from ablate.runs.catalogue import find_run_dirs
+
+    run = write_run(tmp_path, "meshes/cpu/pca/run", ["+experiment=pca"], 0, 10.0)
+    (run / "csv").mkdir()
+    (run / "csv" / "metrics.csv").write_text("epoch,train_loss\n0,0.5\n")
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "metrics.csv").write_text("split,shape\n")  # a folder of its own: still listed
+    assert find_run_dirs(tmp_path) == [tmp_path / "elsewhere", run]

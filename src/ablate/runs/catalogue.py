@@ -58,7 +58,9 @@ def find_run_dirs(runs_dir: Path) -> list[Path]:
     """Every folder under ``runs_dir`` that looks like a run folder, sorted."""
     found = {p.parent for marker in _RUN_MARKERS for p in Path(runs_dir).rglob(marker)}
     # A ".hydra" folder inside a run is itself no run.
-    return sorted(d for d in found if d.name != LAUNCH_DIR)
+    found = {d for d in found if d.name != LAUNCH_DIR}
+    # Nor is a logger's folder inside one (logger=csv writes csv/metrics.csv).
+    return sorted(d for d in found if not any(parent in found for parent in d.parents))
 
 
 def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.DataFrame:
