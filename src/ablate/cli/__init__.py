@@ -13,6 +13,7 @@ import sys
 from collections.abc import Callable
 
 from ablate.cli import stopping
+from ablate.cli.keys import check_keys
 
 # name -> (module under ablate.cli, one line for `ablate --help`)
 SUBCOMMANDS = {
@@ -132,7 +133,10 @@ def main() -> None:
     # under python -m): for training it stays the program that runs, not only its name.
     sys.argv = [sys.argv[0] if name == "train" else prog, *args]
     try:
-        code = importlib.import_module(f"ablate.cli.{SUBCOMMANDS[name][0]}").main(args)
+        module = importlib.import_module(f"ablate.cli.{SUBCOMMANDS[name][0]}")
+        config = getattr(module, "CONFIG", None)  # a Hydra command: its keys checked first
+        code = guarded(lambda: check_keys(config, f"ablate {name}", args)) if config else 0
+        code = code or module.main(args)
     except BrokenPipeError:  # the reader stopped reading (`ablate train --help | head`): not an error
         # Python flushes stdout again at exit: send that to /dev/null, not into the closed pipe.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
