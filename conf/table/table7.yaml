@@ -7,7 +7,7 @@
 # train_scale (the baselines are no points: the gain is against them).
 table:
   title: "Table 7: the gains as training grows (budget=cpu's epochs x1, x4, x16)"
-  seeds: [0, 1]
+  seeds: [0, 1, 2, 3, 4]
   x_label: "training length (x budget=cpu's epochs)"
   x_log: true
   x_suffix: x
