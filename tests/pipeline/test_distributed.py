@@ -55,11 +55,14 @@ def test_every_point_is_evaluated_once_and_only_rank_0_writes_the_folder(ddp_run
         normals = np.loadtxt(ddp_run / runs.NORMALS_DIR / f"{name}.normals")
         pidx = np.loadtxt(ddp_run / runs.NORMALS_DIR / f"{name}.pidx", dtype=int)
         assert len(normals) == len(pidx) == 40 and len(set(pidx.tolist())) == 40
-    # Rank 1 leaves its Hydra log only; results, checkpoints and TensorBoard are rank 0's.
+    # Results, checkpoints and TensorBoard are rank 0's; rank 1 leaves at most its Hydra log, which
+    # is opened at its first line (conf/config.yaml: delay), so only if it logged one.
     # (the in-process single run has no command line: no Hydra log and no .hydra/)
     one_process = {p.name for p in single.iterdir()} | {"run.log", ".hydra"}
-    assert {p.name for p in ddp_run.iterdir()} == one_process | {"train_ddp_process_1.log"}
-    assert "Average RMSE" not in (ddp_run / "train_ddp_process_1.log").read_text()
+    assert {p.name for p in ddp_run.iterdir()} - one_process <= {"train_ddp_process_1.log"}
+    assert one_process <= {p.name for p in ddp_run.iterdir()}
+    rank_1_log = ddp_run / "train_ddp_process_1.log"
+    assert not rank_1_log.exists() or "Average RMSE" not in rank_1_log.read_text()
     writers = {p.name.split(".")[-2] for p in (ddp_run / "tensorboard").rglob("events.out.tfevents.*")}
     assert len(writers) == 1  # one process (pid) wrote TensorBoard's event files
 
