@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import inspect
+from typing import NoReturn
 
 from ablate.core.config import CONF_DIR, ConfigError
 
@@ -40,25 +41,26 @@ def check_keys(config_name: str, command: str, args: list[str]) -> None:
             return compose(config_name, overrides=[text for o, text in given if o is not without])
 
     try:
-        cfg = composed()
+        composed()
     except ConfigCompositionException as err:
         key = getattr(err.__cause__, "full_key", None)
         unknown = next((o for o, _ in given if o.key_or_group == key and not o.is_add() and not o.is_force_add()), None)
         if unknown is None:
             return  # another composition error: Hydra's message names it
         _refuse(unknown, composed(without=unknown), command)
-        return
     for override, _ in given:
         if (override.is_add() or override.is_force_add()) and not _is_group(override.key_or_group):
             key = override.key_or_group
             node, _, leaf = key.rpartition(".")
             if node in OPEN_NODES:
-                if leaf not in _arguments(OPEN_NODES[node]):
+                arguments = _arguments(OPEN_NODES[node])
+                if leaf not in arguments:
                     raise ConfigError(f"{override.input_line}: {OPEN_NODES[node]} takes no argument {leaf!r}"
-                                      f"{_nearest(leaf, _arguments(OPEN_NODES[node]), node + '.')}")
+                                      f"{_nearest(leaf, arguments, node + '.')}")
                 continue
-            if _select(composed(without=override), key) is _MISSING:
-                _refuse(override, composed(without=override), command)
+            without = composed(without=override)
+            if _select(without, key) is _MISSING:
+                _refuse(override, without, command)
 
 
 _MISSING = object()
@@ -109,7 +111,7 @@ def _nearest(key: str, known: list[str], prefix: str = "") -> str:
     return f"; did you mean {prefix}{match[0]}?" if match else ""
 
 
-def _refuse(override, cfg, command: str) -> None:
+def _refuse(override, cfg, command: str) -> NoReturn:
     key = override.key_or_group
     raise ConfigError(f"{override.input_line}: {command} has no setting {key}{_nearest(key, _keys(cfg))} "
                       f"({command} --help lists them)")

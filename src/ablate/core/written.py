@@ -35,9 +35,9 @@ def manifest(folder: Path) -> dict[str, list[str]]:
             if isinstance(digests, list) and all(isinstance(d, str) for d in digests)}
 
 
-def not_ours(folder: Path, names: list[str]) -> list[str]:
-    """Those of ``names`` that exist in ``folder`` and are not files ablate wrote there, unchanged."""
-    listed = manifest(folder)
+def not_ours(folder: Path, names: list[str], listed: dict[str, list[str]]) -> list[str]:
+    """Those of ``names`` that exist in ``folder`` and are not files ablate wrote there, unchanged,
+    as its manifest ``listed`` records them."""
     foreign = []
     for name in names:
         path = Path(folder) / name
@@ -58,14 +58,14 @@ def write_files(folder: Path, files: dict[str, bytes], overwrite: bool, way_out:
     file as it was or as new, and both are recognised as ablate's.
     """
     folder = Path(folder)
-    foreign = not_ours(folder, list(files))
+    listed = manifest(folder)
+    foreign = not_ours(folder, list(files), listed)
     if foreign and not overwrite:
         more = f" (and {len(foreign) - 1} more: {', '.join(foreign[1:4])}{', ...' if len(foreign) > 4 else ''})" \
             if len(foreign) > 1 else ""
         raise ValueError(f"{folder / foreign[0]}: was not written by ablate, or was edited since{more}; it is kept and "
                          f"nothing was written: move it away, {way_out}, or --overwrite to replace it")
     folder.mkdir(parents=True, exist_ok=True)
-    listed = manifest(folder)
     new = {name: digest(data) for name, data in files.items()}
     during = {**listed, **{name: sorted({*listed.get(name, []), d}) for name, d in new.items()}}
     _write_manifest(folder, during)
