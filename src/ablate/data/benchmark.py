@@ -299,7 +299,7 @@ def ensure_benchmark(data_cfg: Any) -> Path:
     if (root / MARKER).is_file():  # built: the marker is written last, atomically
         return _built(root, kind, data_cfg, args)
     # A cloud is sampled, and its noisy variants made, in memory: about 200 bytes a point at its
-    # peak (measured: 380 MB building 1.5 million points).
+    # peak (bench/bench_memory_sizes.py: 215 for a 1.5-million-point build, imports included).
     refuse_beyond_memory("data.n_points", args["n_points"], BUILD_BYTES_PER_POINT, "building a cloud of that many points",
                          error=BenchmarkConfigError)
     # Two runs started at once on a fresh root (a parallel sweep's first jobs) build it once:

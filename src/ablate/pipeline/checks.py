@@ -151,8 +151,8 @@ def _check_precision(cfg: DictConfig) -> None:
 # running the command again (ddp). ddp_spawn and ddp_fork train in child processes whose
 # trainer state never returns to the process that writes the run folder.
 STRATEGIES = ("auto", "ddp")
-# An epoch's draw holds each patch's (cloud, point) pair, its shuffle and their copies: measured
-# 48 bytes a patch (numpy, 20 million patches); 64 leaves room for the batch plan's.
+# An epoch's draw holds each patch's (cloud, point) pair, its shuffle and their copies: 48 to 51
+# bytes a patch (bench/bench_memory_sizes.py, 20 million patches); 64 leaves room for the batch plan's.
 BYTES_PER_DRAWN_PATCH = 64
 
 
