@@ -21,6 +21,7 @@ SUBCOMMANDS = {
     "predict": ("predict", "normals for a point cloud, from a trained run or a classic method"),
     "evaluate": ("evaluate", "a trained run or another method's results on any benchmark"),
     "build": ("build", "build (or check) a benchmark folder"),
+    "data": ("data", "the public datasets (meshes, pcpnet): what they are, and `ablate data fetch NAME`"),
     "report": ("report", "the tables of conf/table/ from run folders or a results.csv"),
     "runs": ("runs", "list, filter, show and compare run folders"),
     "sheet": ("sheet", "error maps of several runs side by side"),

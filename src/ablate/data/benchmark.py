@@ -34,6 +34,7 @@ from ablate.core.atomic import atomic_write_text, is_temporary, remove_leftovers
 from ablate.core.memory import refuse_beyond_memory
 from ablate.core.splits import TEST_LISTS
 from ablate.data import recipe
+from ablate.data.fetch import fetched_folder, located
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
     MARKER,
@@ -263,20 +264,28 @@ def _load_shapes(kind: str, cfg: Any, names: list[str]) -> tuple[dict[str, Shape
     mesh_dir = _get(cfg, "mesh_dir")
     if not mesh_dir or str(mesh_dir) == "???":
         raise BenchmarkConfigError("data.mesh_dir is not set: point it at a folder of .off/.obj/.ply meshes")
-    mesh_dir = Path(mesh_dir)
-    if not mesh_dir.is_dir():
-        raise BenchmarkConfigError(f"data.mesh_dir {mesh_dir}: folder not found")
+    mesh_dir = _located("data.mesh_dir", mesh_dir, "meshes")
     try:
         return {n: read_mesh(find_mesh(mesh_dir, n)) for n in names}, str(mesh_dir.resolve())
     except MeshFormatError as err:
         raise BenchmarkConfigError(str(err)) from None
 
 
+def _located(key: str, configured: str | Path, dataset: str) -> Path:
+    """The folder ``key`` names, or else the copy ``ablate data fetch`` made (data/fetch.py)."""
+    folder = located(configured, dataset)
+    if folder is None:
+        raise BenchmarkConfigError(f"{key} {configured}: folder not found, and {dataset} was not fetched into "
+                                   f"{fetched_folder(dataset)}: run `ablate data fetch {dataset}`, or set {key}")
+    return folder
+
+
 def ensure_benchmark(data_cfg: Any) -> Path:
     """The benchmark folder of a data config, built on first use; returns its root.
 
     kind=procedural: built from shapes.PROCEDURAL into ``root``; kind=meshes: built from the
-    meshes in ``mesh_dir``; kind=pcpnet: ``root`` is only checked. A builder root whose marker
+    meshes in ``mesh_dir``; kind=pcpnet: ``root`` is only checked. A ``mesh_dir`` or pcpnet ``root``
+    that does not exist means the copy ``ablate data fetch`` made, if there is one. A builder root whose marker
     records other parameters is an error (delete it or choose another root).
     Raises BenchmarkConfigError with a one-line message for a bad config.
     """
@@ -286,6 +295,7 @@ def ensure_benchmark(data_cfg: Any) -> Path:
         raise BenchmarkConfigError("data.root is not set")
     root = Path(root)
     if kind == "pcpnet":
+        root = _located("data.root", root, "pcpnet")
         try:
             check_benchmark(root)
         except PCPNetFormatError as err:
