@@ -24,6 +24,19 @@ if "torch" in sys.modules:  # a pytest plugin loaded it first: this process spin
     warnings.warn("torch was imported before tests/conftest.py set OMP_WAIT_POLICY=PASSIVE: the suite runs slower")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory):
+    """Everything ablate caches (parsed clouds, default benchmark folders, fetched data), in this
+    process and the commands it starts, under pytest's temporary folder: never ~/.cache/ablate."""
+    before = os.environ.get("ABLATE_CACHE")
+    os.environ["ABLATE_CACHE"] = str(tmp_path_factory.getbasetemp() / "ablate_cache")
+    yield
+    if before is None:
+        os.environ.pop("ABLATE_CACHE", None)
+    else:
+        os.environ["ABLATE_CACHE"] = before
+
+
 @pytest.fixture(scope="session")
 def procedural_root(tmp_path_factory) -> Path:
     """The built-in default benchmark at its default size."""

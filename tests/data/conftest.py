@@ -39,9 +39,3 @@ def tiny_builder():
 def tiny_benchmark(tmp_path_factory):
     """Root of a tiny built benchmark (2 train, 2 test + 1 analytic shapes, 2,000 points)."""
     return build_tiny(tmp_path_factory.mktemp("tiny_benchmark"))
-
-
-@pytest.fixture(autouse=True)
-def _private_cache(tmp_path_factory, monkeypatch):
-    """Keep read_shape's cache out of the home folder."""
-    monkeypatch.setenv("ABLATE_CACHE", str(tmp_path_factory.getbasetemp() / "ablate_cache"))

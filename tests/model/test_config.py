@@ -97,3 +97,13 @@ def test_the_benchmarks_are_built_under_ablate_cache_or_dot_cache_when_it_is_uns
     for name in ("meshes", "procedural"):
         cfg, _ = compose_run([f"data={name}"])
         assert cfg.data.root == f"{root}/benchmarks/{name}"
+
+
+def test_the_100k_procedural_benchmark_differs_from_the_default_in_its_density_only():
+    from support import compose_run
+
+    default, _ = compose_run(["data=procedural"])
+    dense, _ = compose_run(["data=procedural_100k"])
+    differing = {key for key in default.data if default.data[key] != dense.data[key]}
+    assert differing == {"name", "root", "n_points", "n_eval"}
+    assert (dense.data.n_points, dense.data.n_eval) == (100_000, 5000)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import matplotlib.image
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ from ablate import runs
 from ablate.core import drawing
 from ablate.core.config import ConfigError
 from ablate.cli.sheet import main as sheet
+from ablate.pipeline.figures import figure_title
 from support import run
 
 AXES = np.array([3.0, 2.0, 1.0])  # the test ellipsoid's semi-axes along world x, y, z
@@ -89,6 +92,8 @@ def test_split_names_in_titles_are_the_readable_ones():
     assert drawing.split_label("c", splits) == "Low noise (σ=0.00125), Gradient"
     assert drawing.shape_title("a", drawing.split_label("a", splits)) == "a · No noise"
     assert drawing.shape_title("z", drawing.split_label("z", splits)) == "z"
+    run_dir = Path("runs/meshes/cpu/full/r256-k50-o3-s0-34ef6b6657")
+    assert figure_title(run_dir, "a", splits) == "full/r256-k50-o3-s0-34ef6b6657: a · No noise"
 
 
 def test_error_sheet_is_a_map_per_shape_and_run_on_one_scale():

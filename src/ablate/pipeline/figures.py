@@ -31,6 +31,11 @@ def figure_shapes(cfg: DictConfig, datamodule) -> list[str]:
     return list(chosen)
 
 
+def figure_title(run_dir: Path, name: str, splits: dict) -> str:
+    """'EXPERIMENT/RUN_FOLDER: NAME · split': a figure seen on its own (a sheet, a slide) still names its run."""
+    return f"{run_dir.parent.name}/{run_dir.name}: {drawing.shape_title(name, drawing.split_label(name, splits))}"
+
+
 def write_figures(run_dir: Path, names: list[str], datamodule, predicted: dict, truth: dict, module, trainer) -> None:
     """figures/NAME_errors.png and .ply, and for a learned run NAME_patch.png (the patch of its worst
     point); TensorBoard gets the same images."""
@@ -50,7 +55,7 @@ def write_figures(run_dir: Path, names: list[str], datamodule, predicted: dict, 
     for name in names:
         cloud, index = datamodule.cloud(name), datamodule.eval_indices(name)
         errors = angle_errors(predicted[name], truth[name])
-        title = drawing.shape_title(name, drawing.split_label(name, datamodule.splits))
+        title = figure_title(run_dir, name, datamodule.splits)
         emit(drawing.error_map(cloud.points, index, errors, title), f"errors/{name}", out / f"{name}_errors.png")
         drawing.write_error_ply(out / f"{name}_errors.ply", cloud.points[index], errors)
         if module.trainable:
