@@ -31,7 +31,7 @@ def parser() -> argparse.ArgumentParser:
     sub = parse.add_subparsers(dest="action")
     get = sub.add_parser("fetch", help="download a dataset into the data cache, each file checked by its SHA-256")
     get.add_argument("name", choices=sorted(datasets()), help="the dataset")
-    get.add_argument("--mirror", metavar="URL", help="a base URL holding the downloads under their own file names")
+    get.add_argument("--mirror", metavar="URL", help="a base URL, or a folder, holding the downloads under their own file names")
     return parse
 
 

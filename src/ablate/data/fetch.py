@@ -124,7 +124,12 @@ def sha256_of(path: Path) -> str:
 
 
 def _mirrored(url: str, mirror: str | None) -> str:
-    return f"{mirror.rstrip('/')}/{PurePosixPath(url).name}" if mirror else url
+    """``url``'s file under ``mirror``: a base URL, or a folder on this machine."""
+    if not mirror:
+        return url
+    if "://" not in mirror:
+        mirror = Path(mirror).resolve().as_uri()
+    return f"{mirror.rstrip('/')}/{PurePosixPath(url).name}"
 
 
 def download(url: str, part: Path, sha256: str | None, size: int | None, show: bool = True) -> Path:
@@ -158,6 +163,9 @@ def _transfer(url: str, part: Path, have: int, size: int | None, show: bool) -> 
                          "or give a copy with --mirror") from None
     except (urllib.error.URLError, OSError) as err:
         reason = getattr(err, "reason", err)
+        if url.startswith("file:"):
+            raise FetchError(f"{url}: cannot read it ({reason}); give --mirror a folder holding the file under "
+                             "that name") from None
         raise FetchError(f"{url}: cannot connect ({reason}); check your network or give a copy with --mirror, "
                          "then run the same command") from None
     cut = False
