@@ -50,6 +50,9 @@ datamodule:
                           # drawn at random from all clouds' points together (DeepFit's release)
   drop_last: true         # drop an epoch's last partial training batch (DeepFit's release keeps it: false);
                           # added after runs were recorded: enters a run's identity only when false
+  ball: null              # null: patches of the r nearest neighbours; {radius: F, pca: true|false}: PCPNet's ball
+                          # patches, at most r points within F x the cloud's bounding-box diagonal (data/ball.py);
+                          # added after runs were recorded: enters a run's identity only when set
   num_workers: 0
   device: null            # where patches are made: null (the loaders, KD-trees on the CPU), auto (the
                           # training device: k-NN by distances there), or a device name (cpu, cuda:0)

@@ -98,7 +98,17 @@ ADDED = {
     "datamodule.drop_last": ("datamodule.drop_last={}", True, False),
     "weighting.init": ("weighting.init={}", "split", "joint"),
     "compile": ("compile={}", False, True),
+    "datamodule.ball": ("datamodule.ball={}", None, {"radius": 0.05, "pca": False}),
 }
+
+
+def _typed(value) -> str:
+    """``value`` as a Hydra override writes it."""
+    if value is None:
+        return "null"
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}:{_typed(v)}" for k, v in value.items()) + "}"
+    return str(value).lower()
 
 
 def test_every_setting_added_later_is_covered_here():
@@ -111,10 +121,10 @@ def test_a_setting_added_later_keeps_the_identity_at_its_earlier_value_only(key)
     """At the value that gives the behaviour from before the key existed, the run is the run
     recorded without the key (same identity, same folder); another value is another run."""
     override, before, other = ADDED[key]
-    as_set = override.format(str(before).lower())
+    as_set = override.format(_typed(before))
     assert identity([*LEARNED, as_set]) == identity(LEARNED)
     assert folder([*LEARNED, as_set]) == folder(LEARNED)
-    changed = override.format(str(other).lower())
+    changed = override.format(_typed(other))
     assert identity([*LEARNED, changed]) != identity(LEARNED)
     assert folder([*LEARNED, changed]) != folder(LEARNED)
     assert key.rsplit(".", 1)[-1] not in _section(identity_inputs(compose_run(LEARNED)[0]), key)

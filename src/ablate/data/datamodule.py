@@ -24,7 +24,8 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from ablate.core.config import ConfigError, one_of
-from ablate.data.patches import PatchExtractor, neighbourhood_patches
+from ablate.data.ball import BallPatches
+from ablate.data.patches import PatchExtractor, Patches, local_patches
 from ablate.geometry.knn import nearest_neighbors
 from ablate.core.splits import TEST_LISTS
 from ablate.data.pcpnet import TRAIN_LIST, VALIDATION_LIST, PointCloud, read_shape, read_shape_list
@@ -55,24 +56,27 @@ class _CloudStore:
 
 def assemble_batch(pairs: torch.Tensor, names: list[str], r: int,
                    neighbours_of: Callable[[str, torch.Tensor], tuple[torch.Tensor, torch.Tensor, torch.Tensor]],
-                   normals_of: Callable[[str], torch.Tensor]) -> dict[str, torch.Tensor]:
+                   normals_of: Callable[[str], torch.Tensor],
+                   make: Callable[[torch.Tensor, torch.Tensor, torch.Tensor], Patches] = local_patches,
+                   ) -> dict[str, torch.Tensor]:
     """The batch dict (module docstring) of (B, 2) (shape, point) pairs, on their device:
-    neighbours_of(name, query (Q,)) -> (that cloud (N, 3) float64, neighbour indices (Q, r), their
-    distances (Q, r)), one k-NN search per cloud; the patches of all clouds in one computation
-    (a training batch holds a few patches of each of many clouds: per cloud, the calls cost more
+    neighbours_of(name, query (Q,)) -> (that cloud (N, 3) float64, neighbour indices (Q, r), each
+    patch's scale (Q,) float64: its k-NN radius, or a ball's), one search per cloud; the patches of
+    all clouds in one computation, make(neighbourhoods (B, r, 3), idx (B, r), scale (B,)) (a
+    training batch holds a few patches of each of many clouds: per cloud, the calls cost more
     than their arithmetic); normals_of(name) -> that cloud's normals (N, 3) float32."""
     b, device = len(pairs), pairs.device
     neighbourhoods = torch.empty(b, r, 3, dtype=torch.float64, device=device)
     idx = torch.empty(b, r, dtype=torch.int64, device=device)
-    dist = torch.empty(b, r, dtype=torch.float64, device=device)
+    scale = torch.empty(b, dtype=torch.float64, device=device)
     groups = []
     for s in torch.unique(pairs[:, 0]).tolist():
         rows = torch.nonzero(pairs[:, 0] == s).squeeze(1)
         name, query = names[s], pairs[rows, 1]
-        cloud, idx[rows], dist[rows] = neighbours_of(name, query)
+        cloud, idx[rows], scale[rows] = neighbours_of(name, query)
         neighbourhoods[rows] = cloud[idx[rows]]
         groups.append((rows, name, query))
-    patches = neighbourhood_patches(neighbourhoods, idx, dist)
+    patches = make(neighbourhoods, idx, scale)
     out = {
         "points": patches.points,
         "normal": torch.empty(b, 3, device=device),
@@ -90,23 +94,39 @@ def assemble_batch(pairs: torch.Tensor, names: list[str], r: int,
 
 class PatchBatches(Dataset):
     """Dataset whose item for a (B, 2) array of (shape, point) pairs is a batch dict, its patches
-    made here with the clouds' KD-trees; with ``pairs_only`` (a loader tag), {"pairs": (B, 2),
-    "loader": tag}, for PatchDataModule.on_after_batch_transfer to make them on the device."""
+    made here with the clouds' KD-trees: the r nearest neighbours, or with ``ball`` ball patches
+    (data/ball.py), their subsets drawn by a generator seeded by ``seed`` and the pairs (the same
+    batch gets the same patches, an epoch's fresh draw fresh subsets); with ``pairs_only`` (a
+    loader tag), {"pairs": (B, 2), "loader": tag}, for PatchDataModule.on_after_batch_transfer
+    to make them on the device."""
 
-    def __init__(self, store: _CloudStore, names: list[str], r: int, pairs_only: str | None = None):
+    def __init__(self, store: _CloudStore, names: list[str], r: int, pairs_only: str | None = None,
+                 ball: BallPatches | None = None, seed: int = 0):
         self.store, self.names, self.r, self.pairs_only = store, names, r, pairs_only
+        self.ball, self.seed = ball, seed
 
     def __getitem__(self, pairs: np.ndarray) -> dict:
         pairs = torch.from_numpy(np.asarray(pairs, dtype=np.int64))
         if self.pairs_only:
             return {"pairs": pairs, "loader": self.pairs_only}
+        normals_of = lambda name: torch.from_numpy(self.store.cloud(name).normals)  # noqa: E731
+        if self.ball is not None:
+            rng = np.random.default_rng([self.seed, *pairs.reshape(-1).tolist()])
+
+            def in_ball(name: str, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                extractor = self.store.extractor(name)
+                idx, radius = self.ball.neighbours(extractor, query.numpy(), self.r, rng)
+                return (torch.from_numpy(extractor.points), torch.from_numpy(idx),
+                        torch.full((len(idx),), radius, dtype=torch.float64))
+
+            return assemble_batch(pairs, self.names, self.r, in_ball, normals_of, self.ball.patches)
+
         def neighbours_of(name: str, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
             extractor = self.store.extractor(name)
             idx, dist = extractor.neighbors(query.numpy(), self.r)
-            return torch.from_numpy(extractor.points), torch.from_numpy(idx), torch.from_numpy(dist)
+            return torch.from_numpy(extractor.points), torch.from_numpy(idx), torch.from_numpy(dist[:, -1])
 
-        return assemble_batch(pairs, self.names, self.r, neighbours_of,
-                              lambda name: torch.from_numpy(self.store.cloud(name).normals))
+        return assemble_batch(pairs, self.names, self.r, neighbours_of, normals_of)
 
 
 class BatchPlan(Sampler):
@@ -167,7 +187,9 @@ class PatchDataModule(lightning.LightningDataModule):
     patches), False keeps it, as DeepFit's release does (ceil; a last batch of a single patch
     is dropped even so: BatchNorm cannot train on one); cache_dir: see read_shape; device: None
     makes patches in the loaders (KD-trees, CPU, in worker processes if num_workers > 0), "auto"
-    on the Trainer's device and any torch device name on that device (module docstring).
+    on the Trainer's device and any torch device name on that device (module docstring); ball:
+    None for patches of the r nearest neighbours, or {radius, pca} for PCPNet's ball patches of
+    at most r points (data/ball.py; made in the loaders only: device must be None).
     """
 
     def __init__(
@@ -184,8 +206,13 @@ class PatchDataModule(lightning.LightningDataModule):
         draws: str = "per_shape",
         device: str | None = None,
         drop_last: bool = True,
+        ball=None,
     ):
         super().__init__()
+        self.ball = BallPatches.from_config(ball)
+        if self.ball is not None and device is not None:
+            raise ConfigError(f"datamodule.device={device}: ball patches (datamodule.ball) are made in the loaders "
+                              "only; set datamodule.device=null")
         if not isinstance(drop_last, bool):
             raise ConfigError(f"datamodule.drop_last={drop_last!r}: expected true (drop the last partial "
                               "training batch) or false (keep it)")
@@ -300,7 +327,8 @@ class PatchDataModule(lightning.LightningDataModule):
 
     def _loader(self, names: list[str], plan: BatchPlan, tag: str) -> DataLoader:
         return DataLoader(
-            PatchBatches(self.store, names, self.r, pairs_only=tag if self.device else None),
+            PatchBatches(self.store, names, self.r, pairs_only=tag if self.device else None, ball=self.ball,
+                         seed=self.seed),
             sampler=plan,
             batch_size=None,  # the plan yields whole batches
             num_workers=self.num_workers,
@@ -347,7 +375,8 @@ class PatchDataModule(lightning.LightningDataModule):
 
         def neighbours_of(name: str, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
             cloud = self._on_device(name, pairs.device)[0]
-            return cloud, *nearest_neighbors(cloud, query, self.r)
+            idx, dist = nearest_neighbors(cloud, query, self.r)
+            return cloud, idx, dist[:, -1]
 
         return assemble_batch(pairs, names, self.r, neighbours_of, lambda name: self._on_device(name, pairs.device)[1])
 
@@ -360,6 +389,12 @@ class PatchDataModule(lightning.LightningDataModule):
                                         torch.as_tensor(cloud.normals, device=device))
         return self._device_clouds[key]
 
+    def patch_points(self, name: str, query: np.ndarray) -> torch.Tensor:
+        """The patches (Q, r, 3) float32 about the points query (Q,) of the cloud ``name``, in
+        their local frames, made as the loaders make them (k-NN or ball)."""
+        pairs = np.column_stack([np.zeros(len(query), dtype=np.int64), np.asarray(query, dtype=np.int64)])
+        return PatchBatches(self.store, [name], self.r, ball=self.ball, seed=self.seed)[pairs]["points"]
+
     def predict_dataloader(self) -> DataLoader:
         """The test loader: a run predicts every test point (ablate.pipeline.train.predict_all)."""
         return self.test_dataloader()
@@ -370,6 +405,6 @@ class PatchDataModule(lightning.LightningDataModule):
         self.setup()
         pairs = self._test_pairs(self.test_names if names is None else names)
         plan = BatchPlan(lambda _: pairs, batch_size or self.batch_size, per_shape_batches=True)
-        dataset = PatchBatches(self.store, self.test_names, self.r)
+        dataset = PatchBatches(self.store, self.test_names, self.r, ball=self.ball, seed=self.seed)
         for batch_pairs in plan:
             yield dataset[batch_pairs]

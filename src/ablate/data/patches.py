@@ -82,6 +82,22 @@ class PatchExtractor:
         dist, idx = self._knn(query_idx, r)
         return query_first(torch.from_numpy(idx), torch.from_numpy(query_idx)).numpy(), dist
 
+    @cached_property
+    def diagonal(self) -> float:
+        """The length of the cloud's bounding-box diagonal (PCPNet's unit of patch radius)."""
+        return float(np.linalg.norm(self.points.max(0) - self.points.min(0)))
+
+    def within(self, query_idx: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Every point within ``radius`` (distance <= radius) of each point ``query_idx`` (Q,), the
+        query point included: their cloud indices (M,) int64, query by query in no set order
+        within a query, and how many each query has (Q,) int64."""
+        query_idx = np.asarray(query_idx, dtype=np.int64).reshape(-1)
+        queries = self.points[query_idx]
+        lists = self._tree.query_ball_point(queries, radius, workers=1 if len(queries) < _PARALLEL_QUERIES else -1)
+        counts = np.fromiter((len(found) for found in lists), dtype=np.int64, count=len(lists))
+        flat = np.fromiter((i for found in lists for i in found), dtype=np.int64, count=int(counts.sum()))
+        return self.spatial_order[flat], counts
+
     def extract(self, query_idx: np.ndarray, r: int) -> Patches:
         """Patches of the ``r`` nearest neighbours of the points ``query_idx`` (Q,)."""
         idx, dist = self.neighbors(query_idx, r)
@@ -117,12 +133,24 @@ def neighbourhood_patches(neighbourhoods: torch.Tensor, idx: torch.Tensor, dist:
     may come from different clouds), their indices idx (Q, r) into their clouds and ascending
     distances (Q, r) float64. Each patch is computed alone: a batch of several clouds is made in
     one call, and gives in every bit what one call per cloud gives."""
-    center = neighbourhoods[:, 0]
     # Distances come sorted: the last one is the patch radius.
-    scale = dist[:, -1]
+    return local_patches(neighbourhoods, idx, dist[:, -1])
+
+
+def local_patches(neighbourhoods: torch.Tensor, idx: torch.Tensor, scale: torch.Tensor,
+                  weights: torch.Tensor | None = None, pca: bool = True) -> Patches:
+    """Patches of neighbourhoods (Q, r, 3) float64 (each query point first) and their indices
+    idx (Q, r), the offsets from the query divided by scale (Q,) float64 (a zero scale counts as
+    1), in the PCA frame of the rows weighted by weights (Q, r) (None: all rows alike; ball
+    patches give their padding weight 0), or with pca False in the cloud's own axes (rotation I)."""
+    center = neighbourhoods[:, 0]
     scale = torch.where(scale > 0, scale, 1.0)  # a patch of coincident points stays at the origin
     unit = (neighbourhoods - center[:, None]) / scale[:, None, None]  # (Q, r, 3)
-    rotation = pca_frame(unit)  # float64, PCA about the patch mean
-    local = unit @ rotation
+    if pca:
+        rotation = pca_frame(unit, weights)  # float64, PCA about the (weighted) patch mean
+        local = unit @ rotation
+    else:
+        rotation = torch.eye(3, dtype=unit.dtype, device=unit.device).expand(len(unit), 3, 3)
+        local = unit
     return Patches(points=local.float(), rotation=rotation.float(), center=center.float(), scale=scale.float(),
                    neighbor_idx=idx)

@@ -31,8 +31,9 @@ class EstimatorOutput:
         estimator ran with fitted_only (only the fitted points were moved).
     transforms: name -> (B, d, d) the backbone's learned transforms, for the loss's
         orthogonality terms: "point" the QSTN rotation, "feature" the feature STN's matrix.
-    extra_normals: name -> (B, M, 3) further unit normals a fit returns, input frame (e.g. an
-        iterative fit's "iterations", one per iteration); empty for the jet and PCA fits.
+    extra_normals: name -> (B, M, 3) further normals a fit returns, input frame: an iterative
+        fit's "iterations" (unit, one per iteration), a regression's "raw" (its head's output
+        before normalisation, M = 1); empty for the jet and PCA fits.
     """
 
     normal: torch.Tensor

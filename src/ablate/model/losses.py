@@ -143,7 +143,8 @@ def normal_error(normal: torch.Tensor, gt: torch.Tensor, form: str) -> torch.Ten
 class NormalLoss(nn.Module):
     """L = center·mean E(N̂) + iterations·Σ_{t<T} mean E(N̂_t) + L_reg: the loss of an estimator
     whose centre normal is trained alone (a regressed normal, an iterative fit), E normal_error
-    in ``form``. The iterations term reads an iterative fit's earlier normals N̂_1..N̂_{T−1}
+    in ``form``. With ``raw``, N̂ in the centre term is a regression's output before it is
+    normalised (EstimatorOutput.extra_normals["raw"]), as PCPNet's loss reads its network's. The iterations term reads an iterative fit's earlier normals N̂_1..N̂_{T−1}
     (EstimatorOutput.extra_normals["iterations"], whose last is N̂): with center = iterations = 1,
     every iteration's normal weighs the same, as Lenssen et al. train. L_reg is DeepFitLoss's
     (transform_penalty), with the same settings and defaults. Weights and per-point normals are
@@ -153,8 +154,16 @@ class NormalLoss(nn.Module):
     """
 
     def __init__(self, form: str = "sin", center: float = 1.0, iterations: float = 0.0,
-                 transform_form: str = "product", point_transform: float = 0.0, feature_transform: float = 0.01):
+                 transform_form: str = "product", point_transform: float = 0.0, feature_transform: float = 0.01,
+                 raw: bool = False):
         super().__init__()
+        if not isinstance(raw, bool):
+            raise ConfigError(f"loss.raw={raw!r}: expected true (the regression's output before normalisation, "
+                              "PCPNet's) or false (the unit normal)")
+        if raw and form != "unoriented":
+            raise ConfigError(f"loss.raw=true with loss.form={form}: the raw output is PCPNet's, for its "
+                              "squared distance: set loss.form=unoriented")
+        self.raw = raw
         self.form = one_of("loss.form", form, NORMAL_FORMS)
         self.transform_form = one_of("loss.transform_form", transform_form, TRANSFORM_FORMS)
         self.center, self.iterations = center, iterations
@@ -164,7 +173,7 @@ class NormalLoss(nn.Module):
                 point_normals_gt: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         with full_precision(output.normal):  # the loss in the outputs' float32 under mixed precision
             gt = normal_gt.to(output.normal.dtype)
-            center = normal_error(output.normal, gt, self.form).mean()
+            center = normal_error(self._centre_normal(output), gt, self.form).mean()
             reg = transform_penalty(output.transforms, self.transform_weight, self.transform_form, center)
             losses = {"center": center, "reg": reg}
             total = self.center * center + reg
@@ -176,3 +185,12 @@ class NormalLoss(nn.Module):
                 losses["iterations"] = normal_error(earlier, gt.unsqueeze(1), self.form).mean(0).sum()
                 total = total + self.iterations * losses["iterations"]
         return {"total": total, **losses}
+
+    def _centre_normal(self, output: EstimatorOutput) -> torch.Tensor:
+        """(B, 3) the normal of the centre term: the unit normal, or with raw the raw output."""
+        if not self.raw:
+            return output.normal
+        if "raw" not in output.extra_normals:
+            raise ConfigError("loss.raw=true reads the raw output that only a regression gives: "
+                              "set fit=regression or loss.raw=false")
+        return output.extra_normals["raw"][:, 0].float()

@@ -19,11 +19,13 @@ class RegressionFit(nn.Module):
     dropout after each hidden layer, as PCPNet's head.
 
     The output is normalised here, where PCPNet leaves it raw for its loss and normalises it at
-    test time: an estimator's normal is a unit vector (EstimatorOutput). A plane has one normal,
-    so point_normals is the normal broadcast to every fitted point (as PCAFitter's).
+    test time: an estimator's normal is a unit vector (EstimatorOutput); the raw output goes out
+    too, as extra_normals["raw"], for a loss on it as PCPNet's (loss=pcpnet_release). A plane
+    has one normal, so point_normals is the normal broadcast to every fitted point (as PCAFitter's).
     ``point_dim`` is accepted and ignored (the estimator passes both dims to a fit).
     forward: points (B, K, 3) (only the shape is used), weights (B, K) ignored, global_feature
-    (B, Cg) -> (normal (B, 3), point_normals (B, K, 3)), in the frame of the points (the QSTN's).
+    (B, Cg) -> (normal (B, 3), point_normals (B, K, 3), {"raw": (B, 1, 3)}), in the frame of the
+    points (the QSTN's).
     """
 
     def __init__(self, point_dim: int, global_dim: int, width: float = 1.0, dropout: float = 0.3):
@@ -36,7 +38,8 @@ class RegressionFit(nn.Module):
         self.head = nn.Sequential(*layers, nn.Linear(s(256), 3))
 
     def forward(self, points: torch.Tensor, weights: torch.Tensor,
-                global_feature: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+                global_feature: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
         # float32: the estimator runs the fit with autocast off, and the features may be bfloat16.
-        normal = nn.functional.normalize(self.head(global_feature.float()), dim=-1)
-        return normal, normal.unsqueeze(1).expand(-1, points.shape[1], -1)
+        raw = self.head(global_feature.float())
+        normal = nn.functional.normalize(raw, dim=-1)
+        return normal, normal.unsqueeze(1).expand(-1, points.shape[1], -1), {"raw": raw.unsqueeze(1)}

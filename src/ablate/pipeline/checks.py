@@ -69,6 +69,14 @@ def _check_components(cfg: DictConfig) -> None:
         choice(cfg, "datamodule.draws", DRAWS)
     if "drop_last" in cfg.datamodule:
         boolean(cfg, "datamodule.drop_last", true=" (drop the last partial training batch)", false=" (keep it)")
+    if OmegaConf.select(cfg, "datamodule.ball") is not None:
+        from ablate.data.ball import BallPatches
+
+        BallPatches.from_config(OmegaConf.to_container(cfg.datamodule.ball, resolve=True)
+                                if OmegaConf.is_config(cfg.datamodule.ball) else cfg.datamodule.ball)
+        if OmegaConf.select(cfg, "datamodule.device") is not None:
+            raise ConfigError(f"datamodule.device={cfg.datamodule.device}: ball patches (datamodule.ball) are made "
+                              "in the loaders only; set datamodule.device=null")
 
 
 def validate_driving(cfg: DictConfig) -> None:
@@ -175,6 +183,9 @@ def validate(cfg: DictConfig) -> None:
     jet_order(cfg)
     if not cfg.learned:
         integer(cfg, "neighbors", 1, hint=" (neighbours besides the query point)")
+        if OmegaConf.select(cfg, "datamodule.ball") is not None:
+            raise ConfigError("datamodule.ball is set, but a classic fit takes its neighbors= nearest neighbours: "
+                              "set datamodule.ball=null")
     r = integer(cfg, "points_per_patch", 2, hint=" (a patch needs at least 2 points)")
     fitted, fitted_key = (r, "points_per_patch") if cfg.learned else (r, "neighbors")
     if cfg.selection.get("k") is not None:

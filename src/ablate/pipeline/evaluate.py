@@ -24,7 +24,7 @@ from pathlib import Path
 
 import lightning as L
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from ablate.core.config import PLAIN_NAME, ConfigError, boolean, integer, plain_name
 from ablate.model.precision import INFERENCE_PRECISIONS, inference_precision
@@ -45,6 +45,7 @@ class Source:
     points_per_patch: int
     batch_size: int
     predict: Callable
+    ball: dict | None = None  # the run's datamodule.ball: its patches are balls (data/ball.py)
 
 
 def _eval_points(cfg: DictConfig) -> int | None:
@@ -75,7 +76,8 @@ def trained_source(cfg: DictConfig) -> Source:
               "source": {"run_dir": str(trained.run_dir), "config_hash": trained.identity,
                          "checkpoint_sha256": trained.checkpoint_sha256 or None, "data": summary.data}}
     return Source(identity, fields, Path(str(summary.budget)) / "evaluate" / trained.run_dir.name,
-                  trained.points_per_patch, int(trained.cfg.datamodule.batch_size), predict)
+                  trained.points_per_patch, int(trained.cfg.datamodule.batch_size), predict,
+                  OmegaConf.to_container(trained.cfg.datamodule.ball) if trained.cfg.datamodule.get("ball") else None)
 
 
 def external_source(cfg: DictConfig) -> Source:
@@ -156,7 +158,7 @@ def evaluate(cfg: DictConfig) -> Summary | None:
             located(cfg.data.root, "pcpnet") or Path(cfg.data.root)
         summary.data = benchmark_record(cfg.data.name, root)
         datamodule = PatchDataModule(root, points_per_patch=source.points_per_patch, patches_per_shape=1,
-                                     batch_size=source.batch_size, eval_points=_eval_points(cfg))
+                                     batch_size=source.batch_size, eval_points=_eval_points(cfg), ball=source.ball)
         datamodule.setup("predict")
         datamodule.check_sizes("the model's patch size r", "eval_points")
         return score_and_record(run, source.predict(datamodule), datamodule)

@@ -60,10 +60,9 @@ def write_figures(run_dir: Path, names: list[str], datamodule, predicted: dict, 
         drawing.write_error_ply(out / f"{name}_errors.ply", cloud.points[index], errors)
         if module.trainable:
             worst = index[int(np.argmax(errors))]
-            patches = datamodule.store.extractor(name).extract(np.array([worst]), datamodule.r)
             module.eval()
             with torch.no_grad():
-                result = module.estimator(patches.points)
+                result = module.estimator(datamodule.patch_points(name, np.array([worst])))
             selected = None if result.selected_index is None else result.selected_index[0].numpy()
             fig = drawing.patch_view(result.patch_points[0].numpy(), result.updated_points[0].numpy(),
                                      result.weights[0].numpy(), selected,

@@ -191,6 +191,9 @@ def _normals(cfg: DictConfig, points: np.ndarray, chunk: int, precision: str) ->
         from ablate.pipeline.trained import load_run, trusted
 
         trained = load_run(cfg.run, trusted(cfg))
+        if OmegaConf.select(trained.cfg, "datamodule.ball") is not None:
+            raise ConfigError(f"run={cfg.run} makes ball patches (datamodule.ball), and ablate predict makes k-NN "
+                              "patches only; score it on a benchmark with ablate evaluate run=")
         return learned_normals(points, trained.module, trained.points_per_patch, chunk, precision=precision), (
             f"run {trained.run_dir} (identity {trained.identity})"
             + (", networks in bf16" if precision == "bf16" else "")), trained.points_per_patch

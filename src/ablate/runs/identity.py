@@ -61,6 +61,7 @@ TRAINING_ONLY = {"datamodule": ("patches_per_shape", "batch_size", "seed", "val_
 ADDED_LATER: dict[str, Any] = {
     "compile": False,                 # torch.compile the backbone (off: eager, as before)
     "datamodule.drop_last": True,     # the last partial training batch of an epoch dropped
+    "datamodule.ball": None,          # patches of the r nearest neighbours, not PCPNet's balls
     "weighting.init": "split",        # the weight head's first layer initialised as two layers
 }
 
