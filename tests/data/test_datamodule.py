@@ -192,7 +192,7 @@ def test_a_batch_of_several_clouds_holds_in_every_bit_each_clouds_own_patches():
 
     def neighbours_of(name, query):
         idx, dist = extractors[name].neighbors(query.numpy(), r)
-        return torch.from_numpy(extractors[name].points), torch.from_numpy(idx), torch.from_numpy(dist)
+        return torch.from_numpy(extractors[name].points), torch.from_numpy(idx), torch.from_numpy(dist[:, -1])
 
     batch = assemble_batch(pairs, names, r, neighbours_of, normals.get)
     for row, (s, point) in enumerate(pairs.tolist()):

@@ -8,6 +8,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from ablate import runs
+from ablate.core.config import ConfigError
 from ablate.model import build_estimator
 from ablate.pipeline.predict import predict
 from ablate.report.selectors import TableConfig
@@ -37,8 +38,26 @@ def test_a_smoke_run_of_each_family_is_complete_and_predicts_its_own_normals(exp
     np.testing.assert_allclose(normals[index], evaluated, atol=2e-5)  # as tests/pipeline/test_predict.py
 
 
+def test_a_smoke_run_of_pcpnet_as_released_on_the_default_benchmark_is_complete(procedural_root, tmp_path):
+    """+experiment=pcpnet trains on ball patches with SGD and PCPNet's loss; its normals come from
+    ablate evaluate, not ablate predict, whose patches are k-NN ones (refused in one line)."""
+    summary = run(["+experiment=pcpnet", "budget=smoke", f"data.root={procedural_root}"], tmp_path / "run")
+    assert summary.status == "complete" and summary.experiment == "pcpnet"
+    assert {g: summary.choices[g] for g in ("fit", "weighting", "loss", "update")} == {
+        "fit": "regression", "weighting": "uniform", "loss": "pcpnet_release", "update": "none"}
+    assert summary.identity["datamodule"]["ball"] == {"radius": 0.05, "pca": False}
+    assert summary.identity["optimizer"]["_target_"] == "torch.optim.SGD"
+    assert np.isfinite(summary.average["rmse"]) and (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()
+    cfg = OmegaConf.load(REPO / "conf" / "predict.yaml")
+    del cfg["defaults"], cfg["hydra"]
+    with pytest.raises(ConfigError, match=r"makes ball patches \(datamodule.ball\), and ablate predict makes k-NN"):
+        predict(OmegaConf.merge(cfg, {"run": str(tmp_path / "run"), "input": f"{procedural_root}/box.xyz",
+                                      "output": str(tmp_path / "n.npy")}))
+
+
 @pytest.mark.parametrize(("experiment", "differ"), [
-    ("regression", {"weighting", "fit", "loss"}), ("iterative", {"fit", "loss"}), ("offset_update", {"update"})])
+    ("regression", {"weighting", "fit", "loss"}), ("iterative", {"fit", "loss"}), ("offset_update", {"update"}),
+    ("pcpnet", {"weighting", "fit", "loss", "optimizer", "scheduler", "datamodule"})])
 def test_each_experiment_file_states_only_its_differences(experiment, differ):
     ours, baseline = compose_config([f"+experiment={experiment}"]), compose_config(["+experiment=baseline"])
     sections = ("data", "backbone", "weighting", "selection", "update", "fit", "loss", "optimizer", "scheduler",

@@ -37,7 +37,8 @@ def test_the_regressed_normal_is_the_heads_output_turned_back_from_the_qstn_fram
     assert not torch.allclose(rotation, torch.eye(3).expand_as(rotation), atol=0.01)
     torch.testing.assert_close(out.normal, expected)
     torch.testing.assert_close(out.point_normals, expected.unsqueeze(1).expand(-1, 40, -1))
-    assert out.extra_normals == {}
+    # The head's raw output v, turned back from the QSTN frame, for a loss on it (PCPNet's).
+    torch.testing.assert_close(out.extra_normals["raw"], 5 * expected.unsqueeze(1))
 
 
 @pytest.mark.parametrize("form", ["sin", "unoriented"])
@@ -95,3 +96,28 @@ def test_the_loss_falls_when_overfitting_a_batch(quadric_patches):
 def test_unknown_loss_form_is_refused_by_key():
     with pytest.raises(ValueError, match="loss.form='cos': expected one of sin, unoriented"):
         NormalLoss(form="cos")
+
+
+def test_pcpnets_release_loss_is_its_ms_euclidean_on_the_raw_output_without_a_regulariser(quadric_patches):
+    """loss=pcpnet_release: mean min(|o - t|^2, |o + t|^2) on the raw output o (train_pcpnet.py,
+    compute_loss with its defaults), whatever the unit normal and the transforms say."""
+    est = perturb(regression())
+    out = est(quadric_patches(6, 32, noise=0.01))
+    g = torch.Generator().manual_seed(2)
+    raw, t = torch.randn(6, 3, generator=g) * 3, torch.nn.functional.normalize(torch.randn(6, 3, generator=g), dim=-1)
+    out.extra_normals = {"raw": raw.unsqueeze(1)}
+    losses = NormalLoss(form="unoriented", raw=True, feature_transform=0.0)(out, t)
+    expected = torch.min((raw - t).pow(2).sum(1), (raw + t).pow(2).sum(1)).mean()
+    torch.testing.assert_close(losses["total"], expected)
+    assert losses["reg"].item() == 0 and out.transforms["feature"] is not None
+
+
+def test_the_raw_loss_needs_a_regression_and_the_squared_distance():
+    with pytest.raises(ValueError, match=r"loss.raw=true with loss.form=sin: .*set loss.form=unoriented"):
+        NormalLoss(form="sin", raw=True)
+    with pytest.raises(ValueError, match=r"loss.raw=1: expected true"):
+        NormalLoss(form="unoriented", raw=1)
+    out = regression().eval()(torch.zeros(2, 16, 3))
+    out.extra_normals = {}
+    with pytest.raises(ValueError, match=r"loss.raw=true reads the raw output that only a regression gives"):
+        NormalLoss(form="unoriented", raw=True)(out, Z.expand(2, 3))
