@@ -121,3 +121,17 @@ def test_the_datamodules_ball_batches_are_the_patches_in_the_clouds_frame(tiny_b
     with pytest.raises(ConfigError, match=r"datamodule.device=auto: ball patches"):
         PatchDataModule(tiny_benchmark, points_per_patch=64, patches_per_shape=8, batch_size=8,
                         ball={"radius": 0.05}, device="auto")
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["+experiment=pca", "datamodule.ball={radius:0.05,pca:false}"],
+     r"datamodule.ball is set, but a classic fit takes its neighbors= nearest neighbours"),
+    (["+experiment=pcpnet", "datamodule.device=auto"], r"datamodule.device=auto: ball patches"),
+    (["+experiment=pcpnet", "datamodule.ball.radius=-1"], r"datamodule.ball.radius=-1: expected a number > 0"),
+])
+def test_a_run_with_ball_patches_it_cannot_make_is_refused_before_any_work(overrides, message):
+    from ablate.pipeline.checks import validate
+    from support import compose_config
+
+    with pytest.raises(ConfigError, match=message):
+        validate(compose_config([*overrides, "budget=smoke"]))

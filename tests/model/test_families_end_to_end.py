@@ -12,7 +12,7 @@ from ablate.core.config import ConfigError
 from ablate.model import build_estimator
 from ablate.pipeline.predict import predict
 from ablate.report.selectors import TableConfig
-from support import REPO, compose_config, run
+from support import REPO, command, compose_config, run
 
 CHOICES = {
     "regression": {"fit": "regression", "weighting": "uniform", "loss": "pcpnet", "update": "none"},
@@ -39,15 +39,21 @@ def test_a_smoke_run_of_each_family_is_complete_and_predicts_its_own_normals(exp
 
 
 def test_a_smoke_run_of_pcpnet_as_released_on_the_default_benchmark_is_complete(procedural_root, tmp_path):
-    """+experiment=pcpnet trains on ball patches with SGD and PCPNet's loss; its normals come from
-    ablate evaluate, not ablate predict, whose patches are k-NN ones (refused in one line)."""
-    summary = run(["+experiment=pcpnet", "budget=smoke", f"data.root={procedural_root}"], tmp_path / "run")
+    """+experiment=pcpnet trains on ball patches with SGD and PCPNet's loss; ablate evaluate on the
+    same benchmark makes the same ball patches (the run's seed draws the same subsets) and gives its
+    numbers; ablate predict, whose patches are k-NN ones, refuses it in one line."""
+    summary = run(["+experiment=pcpnet", "budget=smoke", "seed=1", f"data.root={procedural_root}"], tmp_path / "run")
     assert summary.status == "complete" and summary.experiment == "pcpnet"
     assert {g: summary.choices[g] for g in ("fit", "weighting", "loss", "update")} == {
         "fit": "regression", "weighting": "uniform", "loss": "pcpnet_release", "update": "none"}
     assert summary.identity["datamodule"]["ball"] == {"radius": 0.05, "pca": False}
     assert summary.identity["optimizer"]["_target_"] == "torch.optim.SGD"
     assert np.isfinite(summary.average["rmse"]) and (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()
+    done = command("ablate evaluate", f"run={tmp_path / 'run'}", f"data.root={procedural_root}", "eval_points=16",
+                   f"runs_dir={tmp_path / 'evaluated'}", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    (folder,) = [p.parent for p in (tmp_path / "evaluated").rglob(runs.SUMMARY)]
+    assert runs.read_summary(folder).average == summary.average
     cfg = OmegaConf.load(REPO / "conf" / "predict.yaml")
     del cfg["defaults"], cfg["hydra"]
     with pytest.raises(ConfigError, match=r"makes ball patches \(datamodule.ball\), and ablate predict makes k-NN"):
@@ -57,7 +63,7 @@ def test_a_smoke_run_of_pcpnet_as_released_on_the_default_benchmark_is_complete(
 
 @pytest.mark.parametrize(("experiment", "differ"), [
     ("regression", {"weighting", "fit", "loss"}), ("iterative", {"fit", "loss"}), ("offset_update", {"update"}),
-    ("pcpnet", {"weighting", "fit", "loss", "optimizer", "scheduler", "datamodule"})])
+    ("pcpnet", {"backbone", "weighting", "fit", "loss", "optimizer", "scheduler", "datamodule"})])
 def test_each_experiment_file_states_only_its_differences(experiment, differ):
     ours, baseline = compose_config([f"+experiment={experiment}"]), compose_config(["+experiment=baseline"])
     sections = ("data", "backbone", "weighting", "selection", "update", "fit", "loss", "optimizer", "scheduler",

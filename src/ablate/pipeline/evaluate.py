@@ -46,6 +46,7 @@ class Source:
     batch_size: int
     predict: Callable
     ball: dict | None = None  # the run's datamodule.ball: its patches are balls (data/ball.py)
+    seed: int = 0             # the run's datamodule.seed, which seeds the balls' subsets
 
 
 def _eval_points(cfg: DictConfig) -> int | None:
@@ -77,7 +78,8 @@ def trained_source(cfg: DictConfig) -> Source:
                          "checkpoint_sha256": trained.checkpoint_sha256 or None, "data": summary.data}}
     return Source(identity, fields, Path(str(summary.budget)) / "evaluate" / trained.run_dir.name,
                   trained.points_per_patch, int(trained.cfg.datamodule.batch_size), predict,
-                  OmegaConf.to_container(trained.cfg.datamodule.ball) if trained.cfg.datamodule.get("ball") else None)
+                  OmegaConf.to_container(trained.cfg.datamodule.ball) if trained.cfg.datamodule.get("ball") else None,
+                  int(trained.cfg.datamodule.seed))
 
 
 def external_source(cfg: DictConfig) -> Source:
@@ -158,7 +160,8 @@ def evaluate(cfg: DictConfig) -> Summary | None:
             located(cfg.data.root, "pcpnet") or Path(cfg.data.root)
         summary.data = benchmark_record(cfg.data.name, root)
         datamodule = PatchDataModule(root, points_per_patch=source.points_per_patch, patches_per_shape=1,
-                                     batch_size=source.batch_size, eval_points=_eval_points(cfg), ball=source.ball)
+                                     batch_size=source.batch_size, eval_points=_eval_points(cfg), ball=source.ball,
+                                     seed=source.seed)
         datamodule.setup("predict")
         datamodule.check_sizes("the model's patch size r", "eval_points")
         return score_and_record(run, source.predict(datamodule), datamodule)
