@@ -22,6 +22,7 @@ _EXPORTS = {
     "ensure_benchmark": "benchmark",
     "Patches": "patches",
     "PatchExtractor": "patches",
+    "BallPatches": "ball",
     "PatchDataModule": "datamodule",
 }
 
