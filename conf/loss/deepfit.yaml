@@ -11,3 +11,5 @@ neighbor_target: center   # T_j: the centre's normal, or each point's own (relea
 transform_form: product   # A A^T - I, or the elementwise A * A^T - I (release: elementwise)
 point_transform: 0.0      # QSTN rotation; zero in the product form    (release: 0.1)
 feature_transform: 0.01   # 64x64 feature STN
+offset: 0.0               # factor of the update's mean squared offset (AdaFit: 0.1); added later:
+                          # enters a run's identity only when set

@@ -10,6 +10,8 @@ BatchNorm runs in place (BatchNorm's backward does not need its output).
 The 1024-wide layers that end in a
 max-pool are computed pool-first (see PooledLayer), which is exact and avoids
 normalising and rectifying the largest tensors of the network.
+With ``scales``, the encoder and both transformers aggregate features over a cascade of ever
+smaller nearest sub-patches (AdaFit's Cascaded Scale Aggregation, see Cascade).
 """
 
 from __future__ import annotations
@@ -113,6 +115,58 @@ class PooledLayer(nn.Module):
         return torch.relu(pooled) if self.activation else pooled
 
 
+class CascadeStage(nn.Module):
+    """One stage of AdaFit's Cascaded Scale Aggregation (``VariableScaleLayer`` in its release):
+    features (B, N, C) of a patch's points, nearest first -> (features (B, M, C_out) of its M = keep
+    nearest points, the stage's patch feature g (B, C // 2)).
+    g = MLP 2C-C//2 of max over all N points of ReLU(BN(W x)) (W: C -> 2C); each kept point's new
+    feature is Linear + BN + ReLU of its own feature, g and the ``context`` (B, context_dim) (the
+    previous stage's g, or nothing) concatenated.
+    """
+
+    def __init__(self, in_dim: int, out_dim: int, keep: int, context_dim: int = 0):
+        super().__init__()
+        self.keep = keep
+        self.patch_dim = in_dim // 2
+        self.pool = PooledLayer(in_dim, 2 * in_dim)
+        self.summary = SharedMLP([2 * in_dim, self.patch_dim])
+        self.out = SharedMLP([in_dim + self.patch_dim + context_dim, out_dim])
+
+    def forward(self, x: torch.Tensor, context: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        patch = self.summary(self.pool(x))
+        shared = [patch] if context is None else [patch, context]
+        parts = [x[:, :self.keep], *(p.unsqueeze(1).expand(-1, self.keep, -1) for p in shared)]
+        return self.out(torch.cat(parts, dim=-1)), patch
+
+
+class Cascade(nn.Module):
+    """AdaFit's Cascaded Scale Aggregation: stages keeping the keeps[0] > keeps[1] > ... nearest
+    points of a patch, stage i giving widths[i] features; with ``context`` each stage after the
+    first also reads the previous stage's patch feature (the release's encoder does, its
+    transformers do not). A patch's points come nearest first (the query, then by distance), so
+    each stage's points are a smaller patch around the same query.
+    forward: (B, N, C) with N >= keeps[0] -> (B, keeps[-1], widths[-1]).
+    """
+
+    def __init__(self, in_dim: int, keeps: Sequence[int], widths: Sequence[int], context: bool):
+        super().__init__()
+        stages, previous = [], 0
+        for keep, width in zip(keeps, widths, strict=True):
+            stages.append(CascadeStage(in_dim, width, keep, previous))
+            in_dim, previous = width, stages[-1].patch_dim if context else 0
+        self.stages = nn.ModuleList(stages)
+        self.context = context
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.shape[1] < self.stages[0].keep:
+            raise ValueError(f"a cascade keeping {self.stages[0].keep} points got patches of {x.shape[1]}: "
+                             "points_per_patch must be at least backbone.scales[0]")
+        patch = None
+        for stage in self.stages:
+            x, patch = stage(x, patch if self.context else None)
+        return x
+
+
 STN_INITS = ("zero", "default")
 
 
@@ -122,14 +176,19 @@ class TransformNet(nn.Module):
     output_init "zero" starts the output layer at zero, so the transform starts exactly at the
     identity the caller adds to it; "default" keeps PyTorch's initialisation of that layer (as
     DeepFit's release does), so each patch starts at the identity plus a random offset.
+    scales: a Cascade between the 128 and the 1024 layer keeping these many nearest points, its
+    stages 256 wide but the last 128 (as AdaFit's release: 256 then 128); empty: none.
     forward: (B, N, C) -> (B, out_dim).
     """
 
-    def __init__(self, in_dim: int, out_dim: int, width: float = 1.0, output_init: str = "zero"):
+    def __init__(self, in_dim: int, out_dim: int, width: float = 1.0, output_init: str = "zero",
+                 scales: Sequence[int] = ()):
         super().__init__()
         one_of("backbone.stn_init", output_init, STN_INITS)
         s = lambda c: scaled(c, width)  # noqa: E731
         self.points = SharedMLP([in_dim, s(64), s(128)])
+        self.cascade = (Cascade(s(128), scales, [s(256)] * (len(scales) - 1) + [s(128)], context=False)
+                        if scales else None)
         self.pool = PooledLayer(s(128), s(1024))
         self.head = SharedMLP([s(1024), s(512), s(256)])
         self.out = nn.Linear(s(256), out_dim)
@@ -138,7 +197,10 @@ class TransformNet(nn.Module):
             nn.init.zeros_(self.out.bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.out(self.head(self.pool(self.points(x))))
+        x = self.points(x)
+        if self.cascade is not None:
+            x = self.cascade(x)
+        return self.out(self.head(self.pool(x)))
 
 
 def quaternion_to_rotation(q: torch.Tensor) -> torch.Tensor:
@@ -156,9 +218,9 @@ class QuaternionSTN(nn.Module):
     """Quaternion spatial transformer: patch (B, N, 3) -> rotation (B, 3, 3), the identity
     quaternion plus the regressed offset (exactly the identity at init with output_init "zero")."""
 
-    def __init__(self, width: float = 1.0, output_init: str = "zero"):
+    def __init__(self, width: float = 1.0, output_init: str = "zero", scales: Sequence[int] = ()):
         super().__init__()
-        self.net = TransformNet(3, 4, width, output_init)
+        self.net = TransformNet(3, 4, width, output_init, scales)
         self.register_buffer("identity", torch.tensor([1.0, 0.0, 0.0, 0.0]), persistent=False)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
@@ -169,10 +231,10 @@ class FeatureSTN(nn.Module):
     """Feature transformer: point features (B, N, C) -> matrix (B, C, C), the identity plus the
     regressed offset (exactly the identity at init with output_init "zero")."""
 
-    def __init__(self, dim: int, width: float = 1.0, output_init: str = "zero"):
+    def __init__(self, dim: int, width: float = 1.0, output_init: str = "zero", scales: Sequence[int] = ()):
         super().__init__()
         self.dim = dim
-        self.net = TransformNet(dim, dim * dim, width, output_init)
+        self.net = TransformNet(dim, dim * dim, width, output_init, scales)
         self.register_buffer("identity", torch.eye(dim), persistent=False)
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
@@ -183,9 +245,11 @@ class FeatureSTN(nn.Module):
 class BackboneOutput:
     """What the backbone gives the rest of the estimator.
 
-    points: (B, N, 3) the patch after the QSTN rotation (``input @ rotation``).
+    points: (B, M, 3) the patch after the QSTN rotation (``input @ rotation``): all its N points,
+        or with a cascade the M = scales[-1] nearest (the first M).
     rotation: (B, 3, 3) the QSTN rotation (identity without a point transform).
-    point_features: (B, N, Cp) per-point features (after the feature transform).
+    point_features: (B, M, Cp) per-point features (after the feature transform; with a cascade,
+        its last stage's).
     global_feature: (B, Cg) max-pooled patch feature.
     transforms: the learned transforms by name, for the loss's orthogonality terms: "point"
         (B, 3, 3) the QSTN rotation, "feature" (B, Cp, Cp) the feature STN's matrix, each
@@ -205,21 +269,30 @@ class PointNetBackbone(nn.Module):
     QSTN -> MLP 3-64-64 (point features) -> optional 64x64 feature STN ->
     MLP 64-128-1024 (no ReLU on the last layer, as PointNet) -> max-pool.
     stn_init: how both transformers' output layers start (TransformNet's output_init).
-    forward: points (B, N, 3) -> BackboneOutput. The global feature is
-    invariant to the order of the patch points; point features follow it.
+    scales: empty, or AdaFit's multi-scale encoder (its release: 350, 175 of a 700-point patch):
+    a Cascade keeping these many nearest points, 256 wide, each stage after the first reading the
+    previous one's patch feature, between the 128 and the 1024 layer, and one in each transformer;
+    the point features are then the cascade's (Cp = 256) at the scales[-1] nearest points, and only
+    those points go on to the weights and the fit.
+    forward: points (B, N, 3) -> BackboneOutput. Without a cascade the global feature is
+    invariant to the order of the patch points and point features follow it; a cascade reads
+    the order (nearest first).
     """
 
     def __init__(self, width: float = 1.0, point_transform: bool = True, feature_transform: bool = True,
-                 stn_init: str = "zero"):
+                 stn_init: str = "zero", scales: Sequence[int] = ()):
         super().__init__()
         s = lambda c: scaled(c, width)  # noqa: E731
-        self.point_dim = s(64)
+        scales = tuple(scales)
         self.global_dim = s(1024)
-        self.qstn = QuaternionSTN(width, stn_init) if point_transform else None
-        self.local = SharedMLP([3, s(64), self.point_dim])
-        self.fstn = FeatureSTN(self.point_dim, width, stn_init) if feature_transform else None
-        self.encoder = SharedMLP([self.point_dim, s(128)])
-        self.pool = PooledLayer(s(128), self.global_dim, activation=False)  # PointNet: no ReLU before the pool
+        self.qstn = QuaternionSTN(width, stn_init, scales) if point_transform else None
+        self.local = SharedMLP([3, s(64), s(64)])
+        self.fstn = FeatureSTN(s(64), width, stn_init, scales) if feature_transform else None
+        self.encoder = SharedMLP([s(64), s(128)])
+        self.cascade = Cascade(s(128), scales, [s(256)] * len(scales), context=True) if scales else None
+        self.point_dim = s(256) if scales else s(64)
+        # PointNet: no ReLU before the pool
+        self.pool = PooledLayer(s(256) if scales else s(128), self.global_dim, activation=False)
 
     def forward(self, points: torch.Tensor) -> BackboneOutput:
         transforms: dict[str, torch.Tensor] = {}
@@ -233,7 +306,11 @@ class PointNetBackbone(nn.Module):
         if self.fstn is not None:
             transforms["feature"] = self.fstn(features)
             features = features @ transforms["feature"]
-        global_feature = self.pool(self.encoder(features))
+        encoded = self.encoder(features)
+        if self.cascade is not None:
+            encoded = features = self.cascade(encoded)
+            points = points[:, :features.shape[1]]
+        global_feature = self.pool(encoded)
         return BackboneOutput(points, rotation, features, global_feature, transforms)
 
 

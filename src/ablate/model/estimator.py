@@ -22,12 +22,14 @@ class EstimatorOutput:
 
     normal: (B, 3) unit centre normal in the input patch frame.
     point_normals: (B, K, 3) unit normals of the K fitted points, input frame.
-    weights: (B, N) the weight of every patch point.
+    weights: (B, M) the weight of every point the backbone keeps (patch_points).
     selected_weights: (B, K) the weights of the fitted points.
-    selected_index: (B, K) indices of the fitted points in the patch, or None (all N, in order).
+    selected_index: (B, K) indices of the fitted points in the patch, or None (all M, in order).
     fitted_points: (B, K, 3) the fitted points (after update and selection), QSTN frame.
-    patch_points: (B, N, 3) every patch point before the update, QSTN frame.
-    updated_points: (B, N, 3) every patch point after the update, QSTN frame; None when the
+    patch_points: (B, M, 3) every point the backbone keeps, before the update, QSTN frame: all N of
+        the patch, or the first (nearest) M of a cascaded backbone (backbone.scales); weights,
+        selection and update see only these.
+    updated_points: (B, M, 3) those points after the update, QSTN frame; None when the
         estimator ran with fitted_only (only the fitted points were moved).
     transforms: name -> (B, d, d) the backbone's learned transforms, for the loss's
         orthogonality terms: "point" the QSTN rotation, "feature" the feature STN's matrix.
@@ -61,17 +63,38 @@ def _build(part: nn.Module | Callable[..., nn.Module], **dims) -> nn.Module:
 FIT_INPUTS = ("point_features", "global_feature")
 
 
+def _forward_parameters(part) -> inspect.Signature | None:
+    """The forward signature of a module, or of the module class a factory builds (a class or a
+    functools.partial of one, as Hydra's ``_partial_`` gives); None for another callable."""
+    cls = type(part) if isinstance(part, nn.Module) else getattr(part, "func", part)
+    return inspect.signature(cls.forward) if isinstance(cls, type) else None
+
+
+def _reads_head(update) -> bool:
+    """Whether an update reads the weight head's last hidden layer: its forward names its second
+    input ``head_features`` (AdaFit's offsets) where other updates read the backbone's point features."""
+    signature = _forward_parameters(update)
+    return signature is not None and "head_features" in signature.parameters
+
+
 class NormalEstimator(nn.Module):
     """Patch (B, N, 3), in the local PCA frame with the query at the origin -> EstimatorOutput.
 
     backbone: a PointNetBackbone, or None for classic fits (then weighting must be
     uniform, update none and the fit must ask for no features). weighting, update and fit may
     be factories taking (point_dim, global_dim), (feature_dim) and (point_dim, global_dim).
+    An update reads the backbone's point features (feature_dim = point_dim), or, where its
+    forward names ``head_features``, the weighting's last hidden layer (feature_dim = the
+    weighting's hidden_dim; the weighting's forward then returns it when called with
+    ``hidden=True``): AdaFit's offsets branch from the weight head, which sees the global feature.
+    Such an update is given built or as a class or functools.partial, so that what it reads is
+    known before it is built.
     """
 
     def __init__(self, backbone: nn.Module | None, weighting, selection: nn.Module, update, fit: nn.Module):
         super().__init__()
         self.backbone = backbone
+        self._update_reads_head = False
         if backbone is None:
             self.weighting = _build(weighting)
             self.update = _build(update)
@@ -83,8 +106,16 @@ class NormalEstimator(nn.Module):
             self.fit = _build(fit)
         else:
             self.weighting = _build(weighting, point_dim=backbone.point_dim, global_dim=backbone.global_dim)
-            self.update = _build(update, feature_dim=backbone.point_dim)
+            self._update_reads_head = _reads_head(update)
+            if self._update_reads_head and not hasattr(self.weighting, "hidden_dim"):
+                raise ValueError(f"the update reads the weight head's hidden layer, which "
+                                 f"{type(self.weighting).__name__} has not: use weighting=deepfit")
+            feature_dim = self.weighting.hidden_dim if self._update_reads_head else backbone.point_dim
+            self.update = _build(update, feature_dim=feature_dim)
             self.fit = _build(fit, point_dim=backbone.point_dim, global_dim=backbone.global_dim)
+        if "head_features" in inspect.signature(self.update.forward).parameters and not self._update_reads_head:
+            raise ValueError(f"{type(self.update).__name__} reads the weight head's hidden layer: give it built, "
+                             "or as a class or functools.partial, not through another factory")
         self.selection = selection
         self._fit_inputs = [name for name in FIT_INPUTS if name in inspect.signature(self.fit.forward).parameters]
         if backbone is None and self._fit_inputs:
@@ -110,13 +141,16 @@ class NormalEstimator(nn.Module):
             out = self.backbone(points)
             points, rotation, transforms = out.points, out.rotation, out.transforms
             features, global_feature = out.point_features, out.global_feature
-        weights = self.weighting(features, global_feature)
+        if self._update_reads_head:
+            weights, update_features = self.weighting(features, global_feature, hidden=True)
+        else:
+            weights, update_features = self.weighting(features, global_feature), features
         index = self.selection(weights)
         patch_points, updated_points = points, None
         if fitted_only and index is not None and self._update_takes_rows:
-            selected_points = self.update(points, features, rows=index)
+            selected_points = self.update(points, update_features, rows=index)
         else:
-            updated_points = self.update(points, features)
+            updated_points = self.update(points, update_features)
             selected_points = take_rows(updated_points, index)
         selected_weights = take_rows(weights, index)
         offered = {"point_features": lambda: take_rows(features, index), "global_feature": lambda: global_feature}

@@ -18,7 +18,9 @@ They differ in these settings of this one class:
   A rotation has A Aᵀ = I exactly, so in the product and Frobenius forms the QSTN term is zero
   and ``loss=deepfit`` and ``loss=paper_text`` give it weight 0 (the Frobenius norm's gradient
   does not vanish at zero: on the rotation's rounding error it would be noise of unit size);
-  the elementwise form is not zero for a rotation.
+  the elementwise form is not zero for a rotation;
+- ``offset``: the factor of L_offset, the mean squared displacement of the update (AdaFit's
+  0.1·MSE(offset, 0); 0, no term, in the three variants above).
 
 ``loss=sin`` and ``loss=pcpnet`` are NormalLoss, for estimators whose centre normal is all that is
 trained (``fit=regression``, ``fit=iterative``): the sin loss, or PCPNet's unoriented squared
@@ -70,7 +72,7 @@ def transform_penalty(transforms: dict[str, torch.Tensor], weights: dict[str, fl
 
 
 class DeepFitLoss(nn.Module):
-    """L = center·L_center + α1·L_neighbors + α2·L_reg.
+    """L = center·L_center + α1·L_neighbors + α2·L_reg [+ offset·L_offset].
 
     L_center = mean |N_gt × N̂|.
     L_neighbors = consistency·mean(w̃_j |T_j × N_j|) − log_weight·mean(log w̃_j) over the fitted
@@ -79,9 +81,13 @@ class DeepFitLoss(nn.Module):
     L_reg = Σ weight[name]·orthogonality_error(A_name, transform_form) over the estimator's
     transforms: "point" (the QSTN rotation) weighted by point_transform, "feature" by
     feature_transform; a zero weight skips its term.
+    L_offset = mean over every point the backbone keeps and its 3 coordinates of (p'_j − p_j)², the
+    update's displacement (AdaFit's MSE(offset, 0), the query's zero offset counted as its
+    release counts it); skipped, and not returned, where offset is 0.
     forward: output, normal_gt (B, 3) unit in the input frame, any sign, point_normals_gt
     (B, N, 3) the ground-truth normals of every patch point in the same frame (needed for
-    neighbor_target "own") -> dict(total, center, neighbors, reg) of scalar tensors.
+    neighbor_target "own"; a cascaded backbone keeps the first M of them) -> dict(total, center,
+    neighbors, reg[, offset]) of scalar tensors.
     """
 
     def __init__(
@@ -95,9 +101,11 @@ class DeepFitLoss(nn.Module):
         transform_form: str = "product",
         point_transform: float = 0.0,
         feature_transform: float = 0.01,
+        offset: float = 0.0,
     ):
         super().__init__()
         one_of("loss.neighbor_target", neighbor_target, NEIGHBOR_TARGETS)
+        self.offset = offset
         one_of("loss.transform_form", transform_form, TRANSFORM_FORMS)
         self.alpha1, self.alpha2, self.center = alpha1, alpha2, center
         self.consistency, self.log_weight = consistency, log_weight
@@ -114,7 +122,14 @@ class DeepFitLoss(nn.Module):
             neighbors = self.consistency * (w * neighbour_sin).mean() - self.log_weight * w.log().mean()
             reg = transform_penalty(output.transforms, self.transform_weight, self.transform_form, center)
             total = self.center * center + self.alpha1 * neighbors + self.alpha2 * reg
-        return {"total": total, "center": center, "neighbors": neighbors, "reg": reg}
+            losses = {"center": center, "neighbors": neighbors, "reg": reg}
+            if self.offset:
+                if output.updated_points is None:
+                    raise ValueError("loss.offset reads every kept point's update: run the estimator "
+                                     "without fitted_only")
+                losses["offset"] = (output.updated_points.float() - output.patch_points.float()).square().mean()
+                total = total + self.offset * losses["offset"]
+        return {"total": total, **losses}
 
     def _neighbor_targets(self, output: EstimatorOutput, gt: torch.Tensor,
                           point_normals_gt: torch.Tensor | None) -> torch.Tensor:
@@ -124,8 +139,10 @@ class DeepFitLoss(nn.Module):
         if point_normals_gt is None:
             raise ValueError("loss.neighbor_target=own needs the patch points' ground-truth normals "
                              "(the batch's point_normals)")
-        # The fitted points are the selected ones (all of them where selected_index is None).
-        return take_rows(point_normals_gt.to(gt.dtype), output.selected_index)
+        # The fitted points are the selected ones of those the backbone keeps, the patch's first M
+        # (all of them where selected_index is None).
+        kept = point_normals_gt[:, :output.patch_points.shape[1]]
+        return take_rows(kept.to(gt.dtype), output.selected_index)
 
 
 NORMAL_FORMS = ("sin", "unoriented")

@@ -27,7 +27,9 @@ class DeepFitWeighting(nn.Module):
     the weight of one nn.Linear(Cg + Cp, 512) drawn at once and cut into W_g = its first Cg
     columns and W_p = the rest, value for value under the same seed. (DeepFit's layer also has
     a bias, which the BatchNorm after it cancels; ablate's has none.)
-    forward: point_features (B, N, Cp), global_feature (B, Cg) -> weights (B, N).
+    forward: point_features (B, N, Cp), global_feature (B, Cg) -> weights (B, N); with
+    ``hidden``, (weights, the last hidden layer (B, N, hidden_dim)), which reads the global
+    feature with each point's own: AdaFit's offsets branch from it (model/offset.py).
     """
 
     def __init__(self, point_dim: int, global_dim: int, width: float = 1.0, offset: float = 0.01,
@@ -50,25 +52,31 @@ class DeepFitWeighting(nn.Module):
         self.hidden = SharedMLP([s(512), s(256), s(128)])
         self.out = nn.Linear(s(128), 1)
         self.offset = offset
+        self.hidden_dim = s(128)
 
-    def forward(self, point_features: torch.Tensor, global_feature: torch.Tensor) -> torch.Tensor:
+    def forward(self, point_features: torch.Tensor, global_feature: torch.Tensor,
+                hidden: bool = False) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
         global_part = self.global_in(global_feature).unsqueeze(1)
         if self.training or torch.is_grad_enabled():
-            return self._weights(point_features, global_part)
+            return self._weights(point_features, global_part, hidden)
         # In evaluation, a few patches at a time: their (patches * N, 512) activations stay in the
         # cache through the head's four layers (at width 1, 1.3x faster inference on a CPU). Each
         # row's bits are those of the whole batch, as in backbone._peak (tests/model/test_weighting.py).
         b, n, _ = point_features.shape
         step = max(1, HEAD_BLOCK_BYTES // (n * self.norm_in.num_features * point_features.element_size()))
-        return torch.cat([self._weights(p, g) for p, g in zip(point_features.split(step), global_part.split(step))])
+        blocks = [self._weights(p, g, hidden) for p, g in zip(point_features.split(step), global_part.split(step))]
+        return tuple(map(torch.cat, zip(*blocks))) if hidden else torch.cat(blocks)
 
-    def _weights(self, point_features: torch.Tensor, global_part: torch.Tensor) -> torch.Tensor:
-        """point_features (B, N, Cp), global_part (B, 1, 512) the first layer's global half -> (B, N)."""
+    def _weights(self, point_features: torch.Tensor, global_part: torch.Tensor,
+                 hidden: bool) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+        """point_features (B, N, Cp), global_part (B, 1, 512) the first layer's global half -> (B, N)
+        [, the last hidden layer (B, N, hidden_dim)]."""
         b, n, _ = point_features.shape
         x = self.point_in(point_features) + global_part
         x = torch.relu_(self.norm_in(x.reshape(b * n, -1)))
-        x = self.out(self.hidden(x)).reshape(b, n)
-        return self.offset + torch.sigmoid(x.float())  # float32 weights under mixed precision
+        last = self.hidden(x)
+        weights = self.offset + torch.sigmoid(self.out(last).reshape(b, n).float())  # float32 under mixed precision
+        return (weights, last.reshape(b, n, -1)) if hidden else weights
 
 
 class UniformWeighting(nn.Module):

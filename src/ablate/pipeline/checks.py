@@ -30,7 +30,8 @@ def jet_order(cfg: DictConfig, key: str = "jet_order") -> int:
 # The losses': target -> (their weights, their named options and what each allows).
 _LOSSES = {
     "ablate.model.losses.DeepFitLoss": (
-        ("alpha1", "alpha2", "center", "consistency", "log_weight", "point_transform", "feature_transform"),
+        ("alpha1", "alpha2", "center", "consistency", "log_weight", "point_transform", "feature_transform",
+         "offset"),
         {"neighbor_target": NEIGHBOR_TARGETS, "transform_form": TRANSFORM_FORMS}),
     "ablate.model.losses.NormalLoss": (
         ("center", "iterations", "point_transform", "feature_transform"),
@@ -106,6 +107,22 @@ def _check_update_neighbors(cfg: DictConfig, r: int) -> None:
                           f"give m <= {r - 1}")
 
 
+def _check_scales(cfg: DictConfig, r: int) -> int:
+    """The points the backbone keeps of an r-point patch: r, or with ``backbone.scales`` (a cascade
+    of ever smaller nearest sub-patches) its last, the scales decreasing from at most r to 1 or more."""
+    if OmegaConf.select(cfg, "backbone._target_") != "ablate.model.backbone.PointNetBackbone":
+        return r
+    scales = OmegaConf.select(cfg, "backbone.scales") or []
+    expected = f"expected [] or point counts decreasing from at most points_per_patch={r}, e.g. [350, 175] of 700"
+    if not OmegaConf.is_list(scales) and not isinstance(scales, list):
+        raise ConfigError(f"backbone.scales={scales!r}: {expected}")
+    values = list(scales)
+    if any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in values) or \
+            any(a <= b for a, b in zip(values, values[1:])) or (values and values[0] > r):
+        raise ConfigError(f"backbone.scales={values}: {expected}")
+    return values[-1] if values else r
+
+
 def _check_jet_points(cfg: DictConfig, fitted: int, key: str) -> None:
     if OmegaConf.select(cfg, "fit._target_") == "ablate.model.fit.JetFitter":
         check_jet_points(jet_order(cfg, "fit.order"), fitted, key)
@@ -176,11 +193,14 @@ def validate(cfg: DictConfig) -> None:
     if not cfg.learned:
         integer(cfg, "neighbors", 1, hint=" (neighbours besides the query point)")
     r = integer(cfg, "points_per_patch", 2, hint=" (a patch needs at least 2 points)")
-    fitted, fitted_key = (r, "points_per_patch") if cfg.learned else (r, "neighbors")
+    kept = _check_scales(cfg, r) if cfg.learned else r
+    fitted, fitted_key = (kept, "points_per_patch") if cfg.learned else (r, "neighbors")
     if cfg.selection.get("k") is not None:
         k = integer(cfg, "k", 1, hint=f" (top-k keeps 1..points_per_patch={r} points)")
         if k > r:
             raise ConfigError(f"k={k} is larger than points_per_patch={r}: top-k keeps 1..{r} points")
+        if k > kept:
+            raise ConfigError(f"k={k} is larger than the {kept} points backbone.scales keeps: top-k keeps 1..{kept}")
         fitted, fitted_key = k, "k"
     _check_update_neighbors(cfg, r)
     _check_jet_points(cfg, fitted, fitted_key)

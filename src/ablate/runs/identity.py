@@ -62,6 +62,8 @@ ADDED_LATER: dict[str, Any] = {
     "compile": False,                 # torch.compile the backbone (off: eager, as before)
     "datamodule.drop_last": True,     # the last partial training batch of an epoch dropped
     "weighting.init": "split",        # the weight head's first layer initialised as two layers
+    "backbone.scales": [],            # no cascade of nearest sub-patches (AdaFit's multi-scale encoder)
+    "loss.offset": 0.0,               # no penalty on the update's offsets
 }
 
 
