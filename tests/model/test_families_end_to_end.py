@@ -17,6 +17,8 @@ CHOICES = {
     "regression": {"fit": "regression", "weighting": "uniform", "loss": "pcpnet", "update": "none"},
     "iterative": {"fit": "iterative", "weighting": "deepfit", "loss": "sin", "update": "none"},
     "offset_update": {"fit": "jet", "weighting": "deepfit", "loss": "deepfit", "update": "offset"},
+    "adafit": {"fit": "jet", "weighting": "deepfit", "loss": "deepfit_release", "update": "head_offset"},
+    "adafit_ms": {"fit": "jet", "weighting": "deepfit", "loss": "deepfit_release", "update": "head_offset"},
 }
 
 
@@ -38,7 +40,10 @@ def test_a_smoke_run_of_each_family_is_complete_and_predicts_its_own_normals(exp
 
 
 @pytest.mark.parametrize(("experiment", "differ"), [
-    ("regression", {"weighting", "fit", "loss"}), ("iterative", {"fit", "loss"}), ("offset_update", {"update"})])
+    ("regression", {"weighting", "fit", "loss"}), ("iterative", {"fit", "loss"}), ("offset_update", {"update"}),
+    # AdaFit is DeepFit's release (its backbone, fit, loss, optimizer and draws) with its own update and offset term.
+    ("adafit", {"backbone", "update", "fit", "loss", "optimizer", "datamodule"}),
+    ("adafit_ms", {"backbone", "update", "fit", "loss", "optimizer", "datamodule"})])
 def test_each_experiment_file_states_only_its_differences(experiment, differ):
     ours, baseline = compose_config([f"+experiment={experiment}"]), compose_config(["+experiment=baseline"])
     sections = ("data", "backbone", "weighting", "selection", "update", "fit", "loss", "optimizer", "scheduler",

@@ -145,6 +145,11 @@ def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
         (["backbone.stn_init=ones"], "backbone.stn_init='ones': expected one of zero, default"),
         (["datamodule.draws=random"], "datamodule.draws='random': expected one of per_shape, pooled"),
         (["optimizer.weight_decay=abc"], "optimizer.weight_decay='abc': expected a number >= 0"),
+        (["loss.offset=-1"], "loss.offset=-1: expected a number >= 0"),
+        (["+experiment=adafit_ms", "points_per_patch=300"], "backbone.scales=[350, 175]: expected [] or point "
+                                                             "counts decreasing from at most points_per_patch=300"),
+        (["backbone.scales=[100,200]"], "backbone.scales=[100, 200]: expected [] or point counts decreasing"),
+        (["+experiment=topk", "k=50", "backbone.scales=[128,40]"], "k=50 is larger than the 40 points backbone.scales keeps"),
     ],
 )
 def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):

@@ -98,6 +98,8 @@ ADDED = {
     "datamodule.drop_last": ("datamodule.drop_last={}", True, False),
     "weighting.init": ("weighting.init={}", "split", "joint"),
     "compile": ("compile={}", False, True),
+    "backbone.scales": ("backbone.scales={}", [], [128, 64]),
+    "loss.offset": ("loss.offset={}", 0.0, 0.1),
 }
 
 
