@@ -8,13 +8,20 @@ import functools
 
 import pytest
 import torch
+from hydra.utils import instantiate
+from support import compose_config
 
-from ablate.model import DeepFitWeighting, JetFitter, NoSelection, NormalEstimator, PointNetBackbone, UniformWeighting
+from ablate.model import (
+    DeepFitWeighting,
+    JetFitter,
+    NormalEstimator,
+    NoSelection,
+    PointNetBackbone,
+    UniformWeighting,
+)
 from ablate.model.backbone import CascadeStage
 from ablate.model.estimator import build_estimator
 from ablate.model.offset import HeadOffsetUpdate
-from hydra.utils import instantiate
-from support import compose_config
 
 PATCH = {"adafit": 256, "adafit_ms": 700}
 

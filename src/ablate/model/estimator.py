@@ -63,7 +63,7 @@ def _build(part: nn.Module | Callable[..., nn.Module], **dims) -> nn.Module:
 FIT_INPUTS = ("point_features", "global_feature")
 
 
-def _forward_parameters(part) -> inspect.Signature | None:
+def _forward_signature(part) -> inspect.Signature | None:
     """The forward signature of a module, or of the module class a factory builds (a class or a
     functools.partial of one, as Hydra's ``_partial_`` gives); None for another callable."""
     cls = type(part) if isinstance(part, nn.Module) else getattr(part, "func", part)
@@ -73,7 +73,7 @@ def _forward_parameters(part) -> inspect.Signature | None:
 def _reads_head(update) -> bool:
     """Whether an update reads the weight head's last hidden layer: its forward names its second
     input ``head_features`` (AdaFit's offsets) where other updates read the backbone's point features."""
-    signature = _forward_parameters(update)
+    signature = _forward_signature(update)
     return signature is not None and "head_features" in signature.parameters
 
 
