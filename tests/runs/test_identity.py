@@ -99,6 +99,8 @@ ADDED = {
     "weighting.init": ("weighting.init={}", "split", "joint"),
     "compile": ("compile={}", False, True),
     "datamodule.ball": ("datamodule.ball={}", None, {"radius": 0.05, "pca": False}),
+    "backbone.scales": ("backbone.scales={}", [], [128, 64]),
+    "loss.offset": ("loss.offset={}", 0.0, 0.1),
 }
 
 

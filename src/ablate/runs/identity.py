@@ -63,6 +63,8 @@ ADDED_LATER: dict[str, Any] = {
     "datamodule.drop_last": True,     # the last partial training batch of an epoch dropped
     "datamodule.ball": None,          # patches of the r nearest neighbours, not PCPNet's balls
     "weighting.init": "split",        # the weight head's first layer initialised as two layers
+    "backbone.scales": [],            # no cascade of nearest sub-patches (AdaFit's multi-scale encoder)
+    "loss.offset": 0.0,               # no penalty on the update's offsets
 }
 
 
