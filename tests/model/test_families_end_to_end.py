@@ -17,12 +17,17 @@ CHOICES = {
     "regression": {"fit": "regression", "weighting": "uniform", "loss": "pcpnet", "update": "none"},
     "iterative": {"fit": "iterative", "weighting": "deepfit", "loss": "sin", "update": "none"},
     "offset_update": {"fit": "jet", "weighting": "deepfit", "loss": "deepfit", "update": "offset"},
+    "lenssen": {"backbone": "none", "fit": "lenssen", "weighting": "uniform", "loss": "lenssen", "update": "none"},
 }
+# Lenssen et al.'s graph at the release's k (48 / 64 neighbours of each of 256 patch points)
+# trains for minutes at budget=smoke: a smaller graph, the same path.
+SMALLER = {"lenssen": ["points_per_patch=64", "fit.k_train=16", "fit.k_test=16"]}
 
 
 @pytest.mark.parametrize("experiment", list(CHOICES))
 def test_a_smoke_run_of_each_family_is_complete_and_predicts_its_own_normals(experiment, tiny_data, tmp_path):
-    summary = run([f"+experiment={experiment}", "budget=smoke", *tiny_data], tmp_path / "run")
+    summary = run([f"+experiment={experiment}", "budget=smoke", *SMALLER.get(experiment, []), *tiny_data],
+                  tmp_path / "run")
     assert summary.status == "complete" and summary.experiment == experiment
     assert {group: summary.choices[group] for group in CHOICES[experiment]} == CHOICES[experiment]
     assert np.isfinite(summary.average["rmse"]) and (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()
@@ -38,7 +43,8 @@ def test_a_smoke_run_of_each_family_is_complete_and_predicts_its_own_normals(exp
 
 
 @pytest.mark.parametrize(("experiment", "differ"), [
-    ("regression", {"weighting", "fit", "loss"}), ("iterative", {"fit", "loss"}), ("offset_update", {"update"})])
+    ("regression", {"weighting", "fit", "loss"}), ("iterative", {"fit", "loss"}), ("offset_update", {"update"}),
+    ("lenssen", {"backbone", "weighting", "fit", "loss", "optimizer", "scheduler"})])
 def test_each_experiment_file_states_only_its_differences(experiment, differ):
     ours, baseline = compose_config([f"+experiment={experiment}"]), compose_config(["+experiment=baseline"])
     sections = ("data", "backbone", "weighting", "selection", "update", "fit", "loss", "optimizer", "scheduler",

@@ -257,3 +257,18 @@ def _normal(points: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
     if torch.is_grad_enabled() and cov.requires_grad:
         return _eigh_frame(cov)[..., 2]
     return _closed_form_normal(cov)
+
+
+# The sign of each axis's largest component under torch_sym3eig's closed-form solver, which
+# Lenssen et al.'s release uses (measured: /work/shared/docs/releases.md): + for x and z, − for y.
+_SYM3EIG_SIGNS = (1.0, -1.0, 1.0)
+
+
+def sym3eig_sign(normals: torch.Tensor) -> torch.Tensor:
+    """Unit normals (..., 3) with the sign torch_sym3eig gives them: the largest-magnitude
+    component positive when it is x or z, negative when it is y (its first on ties). Lenssen
+    et al.'s network reads signed normals, so its weights expect this sign."""
+    largest = normals.detach().abs().argmax(-1, keepdim=True)
+    wanted = torch.tensor(_SYM3EIG_SIGNS, dtype=normals.dtype, device=normals.device)[largest]
+    flip = torch.where(normals.detach().gather(-1, largest) * wanted < 0, -1.0, 1.0)
+    return normals * flip.to(normals.dtype)

@@ -20,9 +20,9 @@ They differ in these settings of this one class:
   does not vanish at zero: on the rotation's rounding error it would be noise of unit size);
   the elementwise form is not zero for a rotation.
 
-``loss=sin`` and ``loss=pcpnet`` are NormalLoss, for estimators whose centre normal is all that is
-trained (``fit=regression``, ``fit=iterative``): the sin loss, or PCPNet's unoriented squared
-distance, on the normal (and, for an iterative fit, optionally on each iteration's), with the same
+``loss=sin``, ``loss=pcpnet`` and ``loss=lenssen`` are NormalLoss, for estimators whose centre normal
+is all that is trained (``fit=regression``, ``fit=iterative``, ``fit=lenssen``): the sin loss,
+PCPNet's unoriented squared distance or Lenssen et al.'s unoriented distance, on the normal (and, for an iterative fit, optionally on each iteration's), with the same
 L_reg as DeepFitLoss.
 """
 
@@ -128,15 +128,18 @@ class DeepFitLoss(nn.Module):
         return take_rows(point_normals_gt.to(gt.dtype), output.selected_index)
 
 
-NORMAL_FORMS = ("sin", "unoriented")
+NORMAL_FORMS = ("sin", "unoriented", "distance")
 
 
 def normal_error(normal: torch.Tensor, gt: torch.Tensor, form: str) -> torch.Tensor:
     """The error (...) of unit normals (..., 3) against unit ground truth (..., 3), blind to either
     sign: "sin" |N̂ × N_gt| (DeepFit's centre term), "unoriented" min(|N̂ − N_gt|², |N̂ + N_gt|²)
-    (PCPNet's ms_euclidean; on unit vectors 2 − 2|cos|)."""
+    (PCPNet's ms_euclidean; on unit vectors 2 − 2|cos|), "distance" min(|N̂ − N_gt|, |N̂ + N_gt|)
+    (Lenssen et al.'s)."""
     if form == "sin":
         return sin_angle(normal, gt)
+    if form == "distance":
+        return torch.minimum((normal - gt).norm(dim=-1), (normal + gt).norm(dim=-1))
     return torch.minimum((normal - gt).square().sum(-1), (normal + gt).square().sum(-1))
 
 

@@ -106,6 +106,19 @@ def _check_update_neighbors(cfg: DictConfig, r: int) -> None:
                           f"give m <= {r - 1}")
 
 
+def _check_graph_neighbors(cfg: DictConfig, r: int) -> None:
+    """Lenssen et al.'s fit builds each patch point's k-nearest graph inside the patch (the point
+    and k others, for k_train, k_test and scale_neighbors alike): k <= r - 1."""
+    if OmegaConf.select(cfg, "fit._target_") != "ablate.model.lenssen.LenssenFit":
+        return
+    for key in ("k_train", "k_test", "scale_neighbors"):
+        if key in cfg.fit:
+            k = integer(cfg, f"fit.{key}", 1, hint=" (the neighbours of each patch point in its graph)")
+            if k > r - 1:
+                raise ConfigError(f"fit.{key}={k}: a point has only points_per_patch - 1 = {r - 1} other points "
+                                  f"in its patch; give points_per_patch >= {k + 1}")
+
+
 def _check_jet_points(cfg: DictConfig, fitted: int, key: str) -> None:
     if OmegaConf.select(cfg, "fit._target_") == "ablate.model.fit.JetFitter":
         check_jet_points(jet_order(cfg, "fit.order"), fitted, key)
@@ -183,6 +196,7 @@ def validate(cfg: DictConfig) -> None:
             raise ConfigError(f"k={k} is larger than points_per_patch={r}: top-k keeps 1..{r} points")
         fitted, fitted_key = k, "k"
     _check_update_neighbors(cfg, r)
+    _check_graph_neighbors(cfg, r)
     _check_jet_points(cfg, fitted, fitted_key)
     boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)")
     _check_strategy(cfg)
