@@ -2,6 +2,7 @@
 # neighbourhood of its k nearest patch points, from an unweighted PCA plane; the fit returns the
 # query's normal. Values are the release's (nnaisense/deep-iterative-surface-normal-estimation).
 _target_: ablate.model.lenssen.LenssenFit
+_partial_: true          # built by the estimator, so a bad value is its own one-line error
 k_train: 48              # neighbours of each point in training (its train script's --k_train)
 k_test: 64               # at evaluation (its eval script's --k_test; network_k64.pt)
 fits_train: 8            # re-weighted fits after the PCA start, in training (train script's --iterations)
