@@ -79,7 +79,9 @@ def test_each_edge_feature_of_the_first_fit_is_its_direct_computation():
     (self-loops counted), the weights 1/k, and the four point-pair features from the unweighted
     PCA normals (torch_sym3eig's sign) of each point's k + 1 points."""
     k, b, n = 12, 2, 60
-    patch = surface_patches(b, n, noise=0.02)
+    angle = torch.tensor(1.2)  # about x, so that the normals are mostly y, where the sign rule is −
+    tilt = torch.tensor([[1.0, 0.0, 0.0], [0.0, angle.cos(), angle.sin()], [0.0, -angle.sin(), angle.cos()]])
+    patch = surface_patches(b, n, noise=0.02) @ tilt
     fit = LenssenFit(k_test=k, fits_test=1).eval()
     seen = []
     fit.stepWeights.register_forward_pre_hook(lambda module, args: seen.append(args) if len(args[0]) else None)
@@ -110,7 +112,7 @@ def test_every_fit_of_a_noiseless_plane_is_its_normal(training, random_rotation)
     patch = surface_patches(3, 80, seed=1) * torch.tensor([1.0, 1.0, 0.0]) @ rotation
     fit = randomise(LenssenFit(k_train=16, k_test=20)).train(training)
     normal, _, extra = fit(patch, torch.ones(3, 80))
-    plane = sym3eig_sign(rotation[2].expand(3, 3))  # z in the patch's axes, with the release's sign
+    plane = torch.from_numpy(_release_sign(rotation[2].numpy())).expand(3, 3)  # z in the patch's axes
     assert extra["iterations"].shape == (3, 8 if training else 4, 3)
     torch.testing.assert_close(extra["iterations"], plane.unsqueeze(1).expand_as(extra["iterations"]),
                                atol=1e-5, rtol=0)
@@ -192,7 +194,7 @@ def test_the_estimator_without_a_backbone_trains_it_with_the_per_fit_distance_lo
 
 @pytest.mark.parametrize(("overrides", "message"), [
     (["points_per_patch=64"], "fit.k_test=64: a point has only points_per_patch - 1 = 63 other points"),
-    (["fit.k_train=0"], "fit.k_train=0: expected an integer >= 1"),
+    (["fit.k_train=1"], "fit.k_train=1: expected an integer >= 2"),
 ])
 def test_a_patch_too_small_for_the_graph_is_one_config_error(overrides, message):
     with pytest.raises(ConfigError, match=message):

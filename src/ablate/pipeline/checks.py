@@ -111,9 +111,9 @@ def _check_graph_neighbors(cfg: DictConfig, r: int) -> None:
     and k others, for k_train, k_test and scale_neighbors alike): k <= r - 1."""
     if OmegaConf.select(cfg, "fit._target_") != "ablate.model.lenssen.LenssenFit":
         return
-    for key in ("k_train", "k_test", "scale_neighbors"):
+    for key, least in (("k_train", 2), ("k_test", 2), ("scale_neighbors", 1)):  # a plane needs 3 points
         if key in cfg.fit:
-            k = integer(cfg, f"fit.{key}", 1, hint=" (the neighbours of each patch point in its graph)")
+            k = integer(cfg, f"fit.{key}", least, hint=" (the neighbours of each patch point in its graph)")
             if k > r - 1:
                 raise ConfigError(f"fit.{key}={k}: a point has only points_per_patch - 1 = {r - 1} other points "
                                   f"in its patch; give points_per_patch >= {k + 1}")
