@@ -20,12 +20,17 @@ CHOICES = {
     "offset_update": {"fit": "jet", "weighting": "deepfit", "loss": "deepfit", "update": "offset"},
     "adafit": {"fit": "jet", "weighting": "deepfit", "loss": "deepfit_release", "update": "head_offset"},
     "adafit_ms": {"fit": "jet", "weighting": "deepfit", "loss": "deepfit_release", "update": "head_offset"},
+    "lenssen": {"backbone": "none", "fit": "lenssen", "weighting": "uniform", "loss": "lenssen", "update": "none"},
 }
+# Lenssen et al.'s graph at the release's k (48 / 64 neighbours of each of 256 patch points)
+# trains for minutes at budget=smoke: a smaller graph, the same path.
+SMALLER = {"lenssen": ["points_per_patch=64", "fit.k_train=16", "fit.k_test=16"]}
 
 
 @pytest.mark.parametrize("experiment", list(CHOICES))
 def test_a_smoke_run_of_each_family_is_complete_and_predicts_its_own_normals(experiment, tiny_data, tmp_path):
-    summary = run([f"+experiment={experiment}", "budget=smoke", *tiny_data], tmp_path / "run")
+    summary = run([f"+experiment={experiment}", "budget=smoke", *SMALLER.get(experiment, []), *tiny_data],
+                  tmp_path / "run")
     assert summary.status == "complete" and summary.experiment == experiment
     assert {group: summary.choices[group] for group in CHOICES[experiment]} == CHOICES[experiment]
     assert np.isfinite(summary.average["rmse"]) and (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()
@@ -68,7 +73,8 @@ def test_a_smoke_run_of_pcpnet_as_released_on_the_default_benchmark_is_complete(
     ("pcpnet", {"backbone", "weighting", "fit", "loss", "optimizer", "scheduler", "datamodule"}),
     # AdaFit is DeepFit's release (its backbone, fit, loss, optimizer and draws) with its own update and offset term.
     ("adafit", {"backbone", "update", "fit", "loss", "optimizer", "datamodule"}),
-    ("adafit_ms", {"backbone", "update", "fit", "loss", "optimizer", "datamodule"})])
+    ("adafit_ms", {"backbone", "update", "fit", "loss", "optimizer", "datamodule"}),
+    ("lenssen", {"backbone", "weighting", "fit", "loss", "optimizer", "scheduler"})])
 def test_each_experiment_file_states_only_its_differences(experiment, differ):
     ours, baseline = compose_config([f"+experiment={experiment}"]), compose_config(["+experiment=baseline"])
     sections = ("data", "backbone", "weighting", "selection", "update", "fit", "loss", "optimizer", "scheduler",

@@ -131,6 +131,19 @@ def _check_scales(cfg: DictConfig, r: int) -> int:
     return values[-1] if values else r
 
 
+def _check_graph_neighbors(cfg: DictConfig, r: int) -> None:
+    """Lenssen et al.'s fit builds each patch point's k-nearest graph inside the patch (the point
+    and k others, for k_train, k_test and scale_neighbors alike): k <= r - 1."""
+    if OmegaConf.select(cfg, "fit._target_") != "ablate.model.lenssen.LenssenFit":
+        return
+    for key, least in (("k_train", 2), ("k_test", 2), ("scale_neighbors", 1)):  # a plane needs 3 points
+        if key in cfg.fit:
+            k = integer(cfg, f"fit.{key}", least, hint=" (the neighbours of each patch point in its graph)")
+            if k > r - 1:
+                raise ConfigError(f"fit.{key}={k}: a point has only points_per_patch - 1 = {r - 1} other points "
+                                  f"in its patch; give points_per_patch >= {k + 1}")
+
+
 def _check_jet_points(cfg: DictConfig, fitted: int, key: str) -> None:
     if OmegaConf.select(cfg, "fit._target_") == "ablate.model.fit.JetFitter":
         check_jet_points(jet_order(cfg, "fit.order"), fitted, key)
@@ -214,6 +227,7 @@ def validate(cfg: DictConfig) -> None:
             raise ConfigError(f"k={k} is larger than the {kept} points backbone.scales keeps: top-k keeps 1..{kept}")
         fitted, fitted_key = k, "k"
     _check_update_neighbors(cfg, r)
+    _check_graph_neighbors(cfg, r)
     _check_jet_points(cfg, fitted, fitted_key)
     boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)")
     _check_strategy(cfg)
