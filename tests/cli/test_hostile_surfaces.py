@@ -628,6 +628,22 @@ def test_training_stopped_by_ctrl_c_or_sigterm_says_so_and_resumes(tiny_data, tm
 
 
 @pytest.mark.slow
+def test_sigterm_in_the_test_evaluation_stops_it_and_the_run_resumes(tiny_data, tmp_path):
+    """Lightning's prediction loop never looks at the SIGTERM its handler notes: a training's test
+    evaluation ran on to its end and recorded the run complete, whatever the signal."""
+    config = ["budget=smoke", *tiny_data]
+    folder = tmp_path / "run"
+    done = signalled("ablate.model.lit:NormalEstimationModule.predict_step", 1, "after:SIGTERM", *config,
+                     f"hydra.run.dir={folder}")
+    assert done.returncode == 143, done.stderr[-2000:]
+    assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
+    assert runs.read_summary(folder).status == "interrupted"
+    again = command("ablate", *config, f"hydra.run.dir={folder}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert runs.read_summary(folder).status == "complete"
+
+
+@pytest.mark.slow
 def test_training_hung_up_is_recorded_interrupted_and_resumes(tiny_data, tmp_path):
     """SIGHUP (a closed terminal) ended a training silently with its summary left `running`: it is
     taken as SIGTERM, and exits 129. The resume loads the checkpoint weights only (trainer.fit)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
 from collections.abc import Callable
 
@@ -76,7 +77,10 @@ def signal_status(stop: SystemExit) -> int | None:
     KeyboardInterrupt, and on SIGTERM with its SIGTERMException, a SystemExit that exits 0.
     """
     if isinstance(stop.__context__, KeyboardInterrupt):
-        return stop.__context__.code if isinstance(stop.__context__, stopping.Stopped) else 130
+        if not isinstance(stop.__context__, stopping.Stopped):
+            return 130
+        code = stop.__context__.code  # a SIGTERM noted by Lightning may have been a SIGHUP
+        return 128 + signal.SIGHUP if code == 128 + signal.SIGTERM and stopping.hung_up() else code
     exceptions = sys.modules.get("lightning.pytorch.utilities.exceptions")  # only Lightning raises it
     if exceptions is None or not isinstance(stop, exceptions.SIGTERMException):
         return None

@@ -3,9 +3,10 @@ stops its workers, and waits for them, before it stops.
 
 Python's default SIGTERM ends a process on the spot: a benchmark build, a prediction or an
 evaluation stopped that way left its run ``running`` and a temporary file behind. Here SIGTERM
-raises :class:`Stopped`, a KeyboardInterrupt, so that every cleanup and every handler of Ctrl-C
-runs; inside a fit Lightning's own handler, which calls this one after its own, stops the fit at
-its next batch instead.
+raises :class:`Stopped` (core/stopped.py), a KeyboardInterrupt, so that every cleanup and every
+handler of Ctrl-C runs; inside a fit Lightning's own handler, which calls this one after its own,
+stops the fit at its next batch instead, and inside a prediction the module stops it at its next
+batch (model/lit.py), as Lightning's prediction loop does not.
 
 joblib (``hydra/launcher=parallel``) stops a sweep on a signal by killing its worker processes
 before they record their runs, or, on SIGTERM, not at all: they trained on without their sweep.
@@ -24,17 +25,11 @@ import threading
 import time
 from pathlib import Path
 
+from ablate.core.stopped import Stopped
+
 SWEEP_PID = "ABLATE_SWEEP_PID"  # a sweep's process id, set for the worker processes it starts
 WORKER_STOP_S = 120  # how long a sweep waits for its workers to record their runs before it kills them
 RESUME = "run the same command to resume"
-
-
-class Stopped(KeyboardInterrupt):
-    """A signal that stops the command: its exit status (128 + the signal) and its last line."""
-
-    def __init__(self, signum: int, message: str = "interrupted") -> None:
-        super().__init__(message)
-        self.code, self.message = 128 + signum, message
 
 
 _hung_up = False  # once SIGHUP came: the SIGTERM it becomes exits 129, not 143

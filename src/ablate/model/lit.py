@@ -5,6 +5,7 @@ the same predict path without training."""
 from __future__ import annotations
 
 import itertools
+import signal
 from collections.abc import Callable
 
 import hydra
@@ -14,6 +15,7 @@ import torch
 from torch import nn
 from torchmetrics import MeanMetric
 
+from ablate.core.stopped import Stopped
 from ablate.geometry.frames import to_world
 from ablate.model.estimator import build_estimator
 from ablate.model.precision import full_precision
@@ -107,6 +109,13 @@ class NormalEstimationModule(L.LightningModule):
         self.log("val/pgp10", self.val_within_10.compute(), sync_dist=True)
         self.val_squared_angle.reset()
         self.val_within_10.reset()
+
+    def on_predict_batch_start(self, batch, batch_idx, dataloader_idx=0):
+        # Lightning's SIGTERM handler only notes the signal, and its prediction loop never looks:
+        # a training's test evaluation or an evaluation ran on to its end. Stop at the next batch,
+        # as a fit does; the run is then recorded as interrupted.
+        if self.trainer.received_sigterm:
+            raise Stopped(signal.SIGTERM)
 
     def predict_step(self, batch, batch_idx, dataloader_idx=0):
         out = self.estimator(batch["points"], fitted_only=True)
