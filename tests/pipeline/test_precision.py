@@ -3,6 +3,8 @@ autocast, the geometry in float32 (model/precision.py); the default float32 as b
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pytest
 import torch
@@ -15,7 +17,7 @@ from ablate.model.precision import networks_in
 from ablate.pipeline.predict import learned_normals
 from ablate.runs.identity import data_inputs, evaluation_inputs
 from ablate.pipeline.trained import load_run
-from support import REPO, commands, run
+from support import REPO, commands, compose_run, run
 
 
 @pytest.fixture(scope="module")
@@ -92,3 +94,45 @@ def test_a_bad_precision_is_refused_in_one_line(trained, tmp_path):
     for result, value in zip(refused, ("'fp16'", "'bf16-mixed'")):
         assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
         assert result.stderr.strip() == f"error: precision={value}: expected one of 32, bf16", result.stderr
+
+
+def _emulation_warnings(caplog) -> list[str]:
+    return [r.getMessage() for r in caplog.records if "this CPU has no bfloat16 units" in r.getMessage()]
+
+
+@pytest.mark.parametrize("native", [False, True])
+def test_predict_in_bf16_warns_once_where_the_cpu_emulates_it(native, monkeypatch, caplog):
+    from ablate.data.clouds import read_cloud
+
+    monkeypatch.setattr("ablate.model.precision.native_bf16", lambda: native)
+    shipped = load_run(REPO / "src" / "ablate" / "shipped" / "full-cpu")
+    points = read_cloud(REPO / "src" / "ablate" / "shipped" / "staircase.ply")[:600]
+    with caplog.at_level(logging.WARNING, logger="ablate"):
+        for precision in ("32", "bf16"):  # several chunks, in two workers: still one line
+            learned_normals(points, shipped.module, shipped.points_per_patch, chunk=100, progress=False,
+                            precision=precision)
+    assert [m.split(":")[0] for m in _emulation_warnings(caplog)] == ([] if native else ["precision=bf16"])
+
+
+def test_evaluate_in_bf16_warns_where_the_cpu_emulates_it(trained, tmp_path, monkeypatch, caplog):
+    run_dir, root = trained
+    monkeypatch.setattr("ablate.model.precision.native_bf16", lambda: False)
+    common = [f"run={run_dir}", f"data.root={root}", f"runs_dir={tmp_path}"]
+    with caplog.at_level(logging.WARNING, logger="ablate"):
+        trained_source(_evaluate_cfg(*common))
+        assert _emulation_warnings(caplog) == []
+        trained_source(_evaluate_cfg(*common, "precision=bf16"))
+    assert [m.split(":")[0] for m in _emulation_warnings(caplog)] == ["precision=bf16"]
+
+
+def test_training_in_bf16_mixed_on_the_cpu_warns_where_emulated(tiny_data, tmp_path, monkeypatch, caplog):
+    from ablate.pipeline.checks import checked_run
+    from ablate.pipeline.trainer import build
+
+    monkeypatch.setattr("ablate.model.precision.native_bf16", lambda: False)
+    with caplog.at_level(logging.WARNING, logger="ablate"):
+        build(checked_run(compose_run(["budget=smoke", *tiny_data])[0])[0], tmp_path / "fp32", "fp32")
+        assert _emulation_warnings(caplog) == []
+        cfg, _ = checked_run(compose_run(["budget=smoke", "+trainer.precision=bf16-mixed", *tiny_data])[0])
+        build(cfg, tmp_path / "bf16", "bf16")
+    assert [m.split(":")[0] for m in _emulation_warnings(caplog)] == ["trainer.precision=bf16-mixed"]

@@ -7,11 +7,14 @@ an 8-bit mantissa moves a patch point by ~0.4% of the patch radius and ties the 
 from __future__ import annotations
 
 import contextlib
+import logging
 
 import torch
 from omegaconf import DictConfig
 
 from ablate.core.config import one_of
+
+log = logging.getLogger("ablate.model.precision")
 
 # Inference precisions, "32" (float32, the default) or "bf16" (the networks under bfloat16 autocast),
 # and Lightning's name of each: a Trainer at "bf16-mixed" enters the same autocast around each step.
@@ -35,3 +38,19 @@ def networks_in(precision: str) -> contextlib.AbstractContextManager:
     Autocast is per thread: enter it in the thread that runs the estimator, around the estimator
     only (patches and frames are geometry)."""
     return torch.autocast("cpu", dtype=torch.bfloat16) if precision == "bf16" else contextlib.nullcontext()
+
+
+def native_bf16() -> bool:
+    """Whether this CPU multiplies bfloat16 in hardware (AVX512-BF16, or AMX's tiles), by torch's
+    own check. Elsewhere oneDNN and torch emulate bfloat16 with float32 instructions and conversions."""
+    return torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported()
+
+
+def warn_where_emulated(key: str) -> None:
+    """One warning line when ``key`` puts the networks in bfloat16 on a CPU without bfloat16 units.
+    A warning, not a refusal: the computation is well defined and has its own identity, so a
+    config (or a recorded bf16 run) means the same on every machine, and the bf16 path stays
+    testable on CPUs without the units."""
+    if not native_bf16():
+        log.warning("%s: this CPU has no bfloat16 units (AVX512-BF16 or AMX), so torch emulates them, slower "
+                    "than float32; float32 is the default", key)

@@ -27,7 +27,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from ablate.core.config import PLAIN_NAME, ConfigError, boolean, integer, plain_name
-from ablate.model.precision import INFERENCE_PRECISIONS, inference_precision
+from ablate.model.precision import INFERENCE_PRECISIONS, inference_precision, warn_where_emulated
 from ablate.runs.identity import data_inputs, evaluation_inputs, external_inputs, identity_hash
 from ablate.runs.schema import SUMMARY, Summary
 
@@ -56,6 +56,8 @@ def trained_source(cfg: DictConfig) -> Source:
     from ablate.pipeline.trained import load_run, trusted
 
     precision = inference_precision(cfg)
+    if precision == "bf16":  # its Trainer runs on the CPU
+        warn_where_emulated("precision=bf16")
     trained = load_run(cfg.run, trusted(cfg))
     summary = trained.summary
     if not PLAIN_NAME.fullmatch(str(summary.budget)):  # it names the evaluation's folder under runs_dir

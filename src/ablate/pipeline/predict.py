@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from ablate.pipeline.checks import check_jet_points, jet_order
 from ablate.core.config import ConfigError, boolean, integer
 from ablate.core.console import CountProgress
-from ablate.model.precision import inference_precision, networks_in
+from ablate.model.precision import inference_precision, networks_in, warn_where_emulated
 
 if TYPE_CHECKING:
     from ablate.pipeline.classic import CloudNormals
@@ -48,6 +48,8 @@ def learned_normals(points: np.ndarray, module, r: int, chunk: int = 64, progres
 
     if len(points) < r:
         raise ConfigError(f"the cloud has {len(points)} points, but the model's patches need r={r}")
+    if precision == "bf16":
+        warn_where_emulated("precision=bf16")
     extractor = PatchExtractor(points)
     extractor.neighbors(extractor.spatial_order[:1], r)  # builds the KD-tree once, before workers share it
     normals, spanning_no_plane = np.empty((len(points), 3), dtype=np.float32), 0

@@ -18,6 +18,7 @@ from ablate.core.config import ConfigError
 from ablate.pipeline.checks import cause, given, reason
 from ablate.data.benchmark import ensure_benchmark
 from ablate.model.lit import NormalEstimationModule
+from ablate.model.precision import warn_where_emulated
 from ablate.runs.checkpoints import AtomicCheckpointIO, checkpoint_callbacks
 
 log = logging.getLogger("ablate.pipeline.train")
@@ -54,6 +55,8 @@ def build(cfg: DictConfig, run_dir: Path, identity: str):
     except Exception as err:  # noqa: BLE001 - Lightning raises many kinds for bad trainer settings
         raise ConfigError(f"trainer settings ({given(cfg, 'trainer')}): {reason(err)}") from None
     _check_nodes(trainer)
+    if trainer.precision == "bf16-mixed" and trainer.strategy.root_device.type == "cpu" and trainer.is_global_zero:
+        warn_where_emulated("trainer.precision=bf16-mixed")
     return module, datamodule, trainer, root
 
 
