@@ -27,7 +27,7 @@ def test_emulated_bf16_is_one_warning_line_with_its_measured_cost(monkeypatch, c
     message = record.getMessage()
     assert record.levelno == logging.WARNING and "\n" not in message
     assert message.startswith("precision=bf16: this CPU has no bfloat16 units (AVX512-BF16 or AMX)")
-    assert "slower than float32" in message
+    assert "x slower than float32" in message and "(99th percentile) from float32's" in message
 
 
 def test_a_cpu_with_bfloat16_units_gets_no_warning(monkeypatch, caplog):

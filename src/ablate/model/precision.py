@@ -46,11 +46,16 @@ def native_bf16() -> bool:
     return torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported()
 
 
+# bench/bench_precision.py on the AMD VM (AVX2, no AVX512-BF16 or AMX), 2026-12-22: the shipped model's
+# predict on the official 100k armadillo, bf16 against float32 (README, Speed).
+EMULATED_BF16 = "7.0x slower than float32, its normals 0.016° (median) and 2.8° (99th percentile) from float32's"
+
+
 def warn_where_emulated(key: str) -> None:
     """One warning line when ``key`` puts the networks in bfloat16 on a CPU without bfloat16 units.
     A warning, not a refusal: the computation is well defined and has its own identity, so a
     config (or a recorded bf16 run) means the same on every machine, and the bf16 path stays
     testable on CPUs without the units."""
     if not native_bf16():
-        log.warning("%s: this CPU has no bfloat16 units (AVX512-BF16 or AMX), so torch emulates them, slower "
-                    "than float32; float32 is the default", key)
+        log.warning("%s: this CPU has no bfloat16 units (AVX512-BF16 or AMX), so torch emulates them: measured %s "
+                    "(the shipped model on 100k points; README, Speed); float32 is the default", key, EMULATED_BF16)
