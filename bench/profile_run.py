@@ -140,6 +140,9 @@ def main() -> None:
     runs_dir = args.runs_dir or Path(tempfile.mkdtemp(prefix="profile_run-"))
     overrides = [*args.overrides, f"hydra.run.dir={runs_dir / 'run'}"]
     load = os.getloadavg()[0]
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                           text=True).stdout.strip()  # before the run, which imports the code as it is now
     sys.argv = ["ablate", *overrides]
     try:
         ablate.cli.main()
@@ -148,9 +151,6 @@ def main() -> None:
             raise
     clock.enter("end")  # charges the root up to here
     wall = sum(seconds for phase, seconds in clock.totals.items())
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                           text=True).stdout.strip()
     print(f"\n`ABLATE_CACHE=... python bench/profile_run.py {' '.join(args.overrides)}` at {commit}"
           f"{' (with uncommitted changes)' if dirty else ''}; {machine()}; torch {torch.__version__}, "
           f"{torch.get_num_threads()} threads; load average {load:.2f} before, {os.getloadavg()[0]:.2f} after; "
