@@ -89,7 +89,7 @@ def test_a_claim_on_a_column_the_table_lacks_names_the_columns(tmp_path):
 
 
 # The README's results section quotes claims as links into reports/claims.md: [QUOTE](reports/claims.md#ID).
-LINK = re.compile(r"\[([^\]]+)\]\((reports/(?:procedural/)?claims\.md)#([\w-]+)\)")
+LINK = re.compile(r"\[([^\]]+)\]\((reports/(?:procedural/|default/)?claims\.md)#([\w-]+)\)")
 
 
 def _results_section() -> str:
@@ -101,9 +101,8 @@ def _results_section() -> str:
 
 def test_every_figure_the_readme_results_quote_is_the_generated_one():
     section = _results_section()
-    links = LINK.findall(section)
-    assert len(links) >= 8
-    for text, target, claim in links:
+    assert len(LINK.findall(section)) >= 8
+    for text, target, claim in LINK.findall((REPO / "README.md").read_text()):  # the main job's too
         frame = pd.read_csv(REPO / target.replace(".md", ".csv"), keep_default_na=False).set_index("id")
         assert claim in frame.index, f"README quotes claim {claim!r}, which {target} lacks"
         row = frame.loc[claim]
@@ -117,20 +116,21 @@ def test_every_figure_the_readme_results_quote_is_the_generated_one():
 
 
 @pytest.mark.slow
-def test_the_committed_claims_rebuild_from_the_committed_results(tmp_path):
-    out = tmp_path / "out"
+@pytest.mark.parametrize("folder", ["reports", "reports/default"])
+def test_the_committed_claims_rebuild_from_the_committed_results(tmp_path, folder):
+    out, committed = tmp_path / "out", REPO / folder
     out.mkdir()
-    (out / "claims.yaml").write_bytes((REPO / "reports" / "claims.yaml").read_bytes())
-    build_report(None, out, from_csv=REPO / "reports" / "results.csv")
-    assert (out / "claims.csv").read_text() == (REPO / "reports" / "claims.csv").read_text()
-    assert (out / "claims.md").read_text() == (REPO / "reports" / "claims.md").read_text()
+    (out / "claims.yaml").write_bytes((committed / "claims.yaml").read_bytes())
+    build_report(None, out, from_csv=committed / "results.csv")
+    assert (out / "claims.csv").read_text() == (committed / "claims.csv").read_text()
+    assert (out / "claims.md").read_text() == (committed / "claims.md").read_text()
     assert np.isfinite(pd.read_csv(out / "claims.csv")["gain"]).all()
 
 
 def test_the_notes_verdicts_are_the_claims_files():
     """reports/notes.md names a claim as [VERDICT](claims.md#ID): each verdict is the one claims.md gives."""
     notes = (REPO / "reports" / "notes.md").read_text()
-    links = re.findall(r"\[([^\]]+)\]\(((?:procedural/)?claims\.md)#([\w-]+)\)", notes)
+    links = re.findall(r"\[([^\]]+)\]\(((?:procedural/|default/)?claims\.md)#([\w-]+)\)", notes)
     assert len(links) >= 20
     for text, target, claim in links:
         frame = pd.read_csv(REPO / "reports" / target.replace(".md", ".csv"), keep_default_na=False).set_index("id")
