@@ -1,7 +1,7 @@
 # The built-in procedural benchmark at PCPNet's density: 100,000 points a cloud and 5,000
 # evaluation indices, as PCPNet's clouds have. A 256-point patch then covers about 0.45 times the
-# radius it covers at the default 20,000 points (README: Data); building it takes about twice as
-# long and five times the disk.
+# radius it covers at the default 20,000 points; building it took 3.6 times as long and takes five
+# times the disk (README: "What it shows there").
 defaults:
   - procedural
   - _self_

@@ -25,4 +25,4 @@ optimizer:
   momentum: 0.9
 scheduler:
   milestones: []          # the release's MultiStepLR has none: a constant rate
-run_name: ball${datamodule.ball.radius}-r${points_per_patch}-s${seed}
+run_name: ball${oc.select:datamodule.ball.radius,none}-r${points_per_patch}-s${seed}  # select: a bad ball is refused by the checks, not by the folder name

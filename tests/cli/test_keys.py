@@ -21,6 +21,9 @@ from support import command
     ("config", "train", ["+trainer.stratgy=ddp"], "+trainer.stratgy=ddp: lightning.pytorch.Trainer takes no argument 'stratgy'; did you mean trainer.strategy?"),
     ("evaluate", "evaluate", ["normals_dir=x", "lable=z"], "lable=z: ablate evaluate has no setting lable; did you mean label?"),
     ("build", "build", ["data.n_point=5"], "data.n_point=5: ablate build has no setting data.n_point; did you mean data.n_points?"),
+    # A key under a section the command does not have: was Hydra's multi-line message advising +.
+    ("evaluate", "evaluate", ["run=x", "datamodule.ball.radius=0.1"], "datamodule.ball.radius=0.1: ablate evaluate has no setting datamodule.ball.radius"),
+    ("predict", "predict", ["input=x.xyz", "output=y.npy", "datamodule.x=1"], "datamodule.x=1: ablate predict has no setting datamodule.x"),
 ])
 def test_an_unknown_key_names_the_nearest(config, name, args, message):
     with pytest.raises(ConfigError) as refused:

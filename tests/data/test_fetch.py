@@ -120,8 +120,16 @@ def test_fetch_checks_every_file_and_a_second_run_downloads_nothing(server, tmp_
     assert json.loads((folder / MARKER).read_text())["files"]["b.off"] == digest(MESH_B)
     assert not (folder / PARTIAL).exists()
     asked = len(server.requests)
+    (tmp_path / ".tiny.fetch.lock").unlink()
     fetch(small_dataset(server), tmp_path / "tiny", show=False)
     assert len(server.requests) == asked  # checked on disk, nothing downloaded
+    assert not (tmp_path / ".tiny.fetch.lock").exists()  # nor anything written: a read-only cache can be checked
+
+
+def test_a_cache_that_is_a_file_is_one_line(server, tmp_path):
+    (tmp_path / "cache").write_text("not a folder")
+    with pytest.raises(FetchError, match=r"cache/tiny: cannot make the dataset's folder there .*set ABLATE_CACHE"):
+        fetch(small_dataset(server), tmp_path / "cache" / "tiny", show=False)
 
 
 def test_a_cut_connection_keeps_the_part_and_the_same_call_resumes_it(server, tmp_path):

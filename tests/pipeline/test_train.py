@@ -150,6 +150,9 @@ def test_another_config_never_uses_a_run_folder(small_data, tmp_path):
                                                              "counts decreasing from at most points_per_patch=300"),
         (["backbone.scales=[100,200]"], "backbone.scales=[100, 200]: expected [] or point counts decreasing"),
         (["+experiment=topk", "k=50", "backbone.scales=[128,40]"], "k=50 is larger than the 40 points backbone.scales keeps"),
+        # Top-k before a regressed normal selects points nothing reads: the same run under another identity.
+        (["+experiment=pcpnet", "selection=topk", "k=10"], "selection keeps k points, but fit=regression"),
+        (["+experiment=pcpnet", "datamodule.ball=5"], "datamodule.ball=5: expected null (k-NN patches)"),
     ],
 )
 def test_bad_settings_are_refused_before_any_work(overrides, message, tmp_path):

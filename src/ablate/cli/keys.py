@@ -44,7 +44,9 @@ def check_keys(config_name: str, command: str, args: list[str]) -> None:
         composed()
     except ConfigCompositionException as err:
         key = getattr(err.__cause__, "full_key", None)
-        unknown = next((o for o, _ in given if o.key_or_group == key and not o.is_add() and not o.is_force_add()), None)
+        # The key Hydra names may be the missing section above the override's (datamodule of datamodule.x).
+        unknown = next((o for o, _ in given if key and (o.key_or_group == key or o.key_or_group.startswith(f"{key}."))
+                        and not o.is_add() and not o.is_force_add()), None)
         if unknown is None:
             return  # another composition error: Hydra's message names it
         _refuse(unknown, composed(without=unknown), command)

@@ -34,7 +34,7 @@ from ablate.core.atomic import atomic_write_text, is_temporary, remove_leftovers
 from ablate.core.memory import refuse_beyond_memory
 from ablate.core.splits import TEST_LISTS
 from ablate.data import recipe
-from ablate.data.fetch import fetched_folder, located
+from ablate.data.fetch import located_or_refused
 from ablate.data.meshes import MeshFormatError, find_mesh, read_mesh
 from ablate.data.pcpnet import (
     MARKER,
@@ -261,23 +261,27 @@ def _load_shapes(kind: str, cfg: Any, names: list[str]) -> tuple[dict[str, Shape
         if unknown:
             raise BenchmarkConfigError(f"unknown procedural shapes {', '.join(unknown)} (known: {', '.join(PROCEDURAL)})")
         return {n: PROCEDURAL[n]() for n in names}, "procedural"
-    mesh_dir = _get(cfg, "mesh_dir")
-    if not mesh_dir or str(mesh_dir) == "???":
-        raise BenchmarkConfigError("data.mesh_dir is not set: point it at a folder of .off/.obj/.ply meshes")
-    mesh_dir = _located("data.mesh_dir", mesh_dir, "meshes")
+    mesh_dir = _mesh_dir(cfg)
     try:
         return {n: read_mesh(find_mesh(mesh_dir, n)) for n in names}, str(mesh_dir.resolve())
     except MeshFormatError as err:
         raise BenchmarkConfigError(str(err)) from None
 
 
+def _mesh_dir(cfg: Any) -> Path:
+    """The folder of a meshes benchmark's meshes: data.mesh_dir, or the fetched copy."""
+    mesh_dir = _get(cfg, "mesh_dir")
+    if not mesh_dir or str(mesh_dir) == "???":
+        raise BenchmarkConfigError("data.mesh_dir is not set: point it at a folder of .off/.obj/.ply meshes")
+    return _located("data.mesh_dir", mesh_dir, "meshes")
+
+
 def _located(key: str, configured: str | Path, dataset: str) -> Path:
     """The folder ``key`` names, or else the copy ``ablate data fetch`` made (data/fetch.py)."""
-    folder = located(configured, dataset)
-    if folder is None:
-        raise BenchmarkConfigError(f"{key} {configured}: folder not found, and {dataset} was not fetched into "
-                                   f"{fetched_folder(dataset)}: run `ablate data fetch {dataset}`, or set {key}")
-    return folder
+    try:
+        return located_or_refused(key, configured, dataset)
+    except ValueError as err:
+        raise BenchmarkConfigError(str(err)) from None
 
 
 def ensure_benchmark(data_cfg: Any) -> Path:
@@ -308,6 +312,8 @@ def ensure_benchmark(data_cfg: Any) -> Path:
         raise BenchmarkConfigError(f"data config of kind {kind} needs non-empty train and test shape lists")
     if (root / MARKER).is_file():  # built: the marker is written last, atomically
         return _built(root, kind, data_cfg, args)
+    if kind == "meshes":  # before the root is made: a build refused for its meshes leaves nothing
+        _mesh_dir(data_cfg)
     # A cloud is sampled, and its noisy variants made, in memory: about 200 bytes a point at its
     # peak (bench/bench_memory_sizes.py: 215 for a 1.5-million-point build, imports included).
     refuse_beyond_memory("data.n_points", args["n_points"], BUILD_BYTES_PER_POINT, "building a cloud of that many points",

@@ -22,6 +22,7 @@ import shutil
 import tarfile
 import tomllib
 import urllib.error
+import urllib.parse
 import urllib.request
 import zipfile
 from dataclasses import dataclass
@@ -129,7 +130,20 @@ def _mirrored(url: str, mirror: str | None) -> str:
         return url
     if "://" not in mirror:
         mirror = Path(mirror).resolve().as_uri()
+    try:
+        urllib.parse.urlsplit(mirror)
+    except ValueError as err:
+        raise FetchError(f"--mirror {mirror}: not a URL ({err}); give a base URL (http://host/path/) or a folder") from None
     return f"{mirror.rstrip('/')}/{PurePosixPath(url).name}"
+
+
+def located_or_refused(key: str, configured: str | Path, name: str) -> Path:
+    """:func:`located`, or a ValueError naming ``key`` and the fetch command."""
+    folder = located(configured, name)
+    if folder is None:
+        raise ValueError(f"{key} {configured}: folder not found, and {name} was not fetched into "
+                         f"{fetched_folder(name)}: run `ablate data fetch {name}`, or set {key}")
+    return folder
 
 
 def download(url: str, part: Path, sha256: str | None, size: int | None, show: bool = True) -> Path:
@@ -252,9 +266,10 @@ def _unpack_every_file(archive: Path, folder: Path) -> None:
         raise FetchError(f"{archive}: not a readable zip archive ({err}); delete it and run the same command") from None
 
 
-def _files_of(item: Download, part: Path, staging: Path) -> dict[str, Path | bytes]:
-    """Each wanted file of a finished download (bytes, or a path under ``staging`` for an
-    every-file archive), checked against its digest; FetchError naming the first that differs."""
+def _files_of(item: Download, url: str, part: Path, staging: Path) -> dict[str, Path | bytes]:
+    """Each wanted file of a finished download of ``item`` from ``url`` (bytes, or a path under
+    ``staging`` for an every-file archive), checked against its digest; FetchError naming the first
+    that differs."""
     found: dict[str, Path | bytes] = {}
     if item.every_file:
         _unpack_every_file(part, staging)
@@ -274,7 +289,7 @@ def _files_of(item: Download, part: Path, staging: Path) -> dict[str, Path | byt
             found[wanted.name] = data
             digest = hashlib.sha256(data).hexdigest()
         if digest != wanted.sha256:
-            raise FetchError(f"{item.url}: its {wanted.member or wanted.name} has SHA-256 {digest}, not the recorded "
+            raise FetchError(f"{url}: its {wanted.member or wanted.name} has SHA-256 {digest}, not the recorded "
                              f"{wanted.sha256}: not the recorded data, nothing written; remove {part} and run the "
                              "same command, or use --mirror with a copy of the recorded file")
     return found
@@ -291,7 +306,13 @@ def fetch(dataset: Dataset, folder: Path | None = None, mirror: str | None = Non
     server); their digests are checked as those of the originals.
     """
     folder = folder or fetched_folder(dataset.name)
-    folder.mkdir(parents=True, exist_ok=True)
+    if _complete(dataset, folder):  # checked before any lock or folder is made: a read-only cache can be checked
+        return folder
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise FetchError(f"{folder}: cannot make the dataset's folder there ({err.strerror}); set ABLATE_CACHE to a "
+                         "writable folder") from None
     # Two fetches at once would append to the same part: the second waits for the first (an OS
     # lock: a killed fetch leaves none behind), then finds its files there.
     lock = filelock.FileLock(folder.parent / f".{folder.name}.fetch.lock")
@@ -306,18 +327,26 @@ def fetch(dataset: Dataset, folder: Path | None = None, mirror: str | None = Non
         lock.release()
 
 
+def _complete(dataset: Dataset, folder: Path) -> bool:
+    """Whether a fetch of ``dataset`` into ``folder`` completed and each recorded file still matches (said if so)."""
+    if not ((folder / MARKER).is_file() and all(_intact(folder, d.files) for d in dataset.downloads)):
+        return False
+    log.info("%s: the %d recorded files in %s match their SHA-256; nothing to download", dataset.name,
+             sum(len(d.files) for d in dataset.downloads), folder)
+    return True
+
+
 def _fetch(dataset: Dataset, folder: Path, mirror: str | None, show: bool) -> Path:
     marker = folder / MARKER
-    if marker.is_file() and all(_intact(folder, d.files) for d in dataset.downloads):
-        log.info("%s: the %d recorded files in %s match their SHA-256; nothing to download", dataset.name,
-                 sum(len(d.files) for d in dataset.downloads), folder)
+    if _complete(dataset, folder):  # the fetch waited for did it
         return folder
     for item in dataset.downloads:
         if not item.every_file and _intact(folder, item.files):
             continue
-        part = download(_mirrored(item.url, mirror), folder / PARTIAL / item.filename, item.sha256, item.size, show)
+        url = _mirrored(item.url, mirror)
+        part = download(url, folder / PARTIAL / item.filename, item.sha256, item.size, show)
         staging = folder / PARTIAL / "unpacked"
-        for name, data in _files_of(item, part, staging).items():
+        for name, data in _files_of(item, url, part, staging).items():
             if isinstance(data, Path):
                 (folder / name).parent.mkdir(parents=True, exist_ok=True)
                 data.replace(folder / name)

@@ -228,6 +228,10 @@ def validate(cfg: DictConfig) -> None:
         fitted, fitted_key = k, "k"
     _check_update_neighbors(cfg, r)
     _check_graph_neighbors(cfg, r)
+    if cfg.selection.get("k") is not None and OmegaConf.select(cfg, "fit._target_") == "ablate.model.regression.RegressionFit":
+        # Top-k would select points nothing reads: the run would be the run without it under another identity.
+        raise ConfigError("selection keeps k points, but fit=regression regresses the normal from the global feature "
+                          "and reads no point: set selection=none")
     _check_jet_points(cfg, fitted, fitted_key)
     boolean(cfg, "compile", default=False, true=" (torch.compile the backbone)")
     _check_strategy(cfg)

@@ -140,7 +140,7 @@ def read_normals(directory: Path, datamodule) -> dict[str, np.ndarray]:
 def evaluate(cfg: DictConfig) -> Summary | None:
     """Evaluate the source into its folder; its summary, or None if it was complete."""
     from ablate.data.benchmark import benchmark_record, ensure_benchmark
-    from ablate.data.fetch import located
+    from ablate.data.fetch import located_or_refused
     from ablate.data.datamodule import PatchDataModule
     from ablate.data.protected import protected_folder
     from ablate.pipeline.scoring import claimed, score_and_record
@@ -159,7 +159,7 @@ def evaluate(cfg: DictConfig) -> Summary | None:
         summary = run.start({**source.fields, "data": {"name": cfg.data.name}})
         # A PCPNet folder is read as it is (an evaluation needs only its test lists), or the fetched copy.
         root = ensure_benchmark(cfg.data) if cfg.data.kind != "pcpnet" else \
-            located(cfg.data.root, "pcpnet") or Path(cfg.data.root)
+            located_or_refused("data.root", cfg.data.root, "pcpnet")
         summary.data = benchmark_record(cfg.data.name, root)
         datamodule = PatchDataModule(root, points_per_patch=source.points_per_patch, patches_per_shape=1,
                                      batch_size=source.batch_size, eval_points=_eval_points(cfg), ball=source.ball,
