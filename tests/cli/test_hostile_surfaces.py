@@ -608,6 +608,21 @@ def test_launcher_settings_that_would_end_in_a_traceback_are_one_line(tiny_data,
 # ----------------------------------------------------------------------------- training stopped by a signal
 
 
+def assert_recorded_interrupted(done: subprocess.CompletedProcess, code: int, folder: Path) -> None:
+    """A training stopped by a signal: its exit status, its last line, its run recorded interrupted."""
+    assert done.returncode == code, done.stderr[-2000:]
+    assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
+    assert runs.read_summary(folder).status == "interrupted"
+
+
+def resumed_to_complete(config: list[str], folder: Path) -> str:
+    """The same command again, in ``folder``: it ends complete; its run.log."""
+    again = command("ablate", *config, f"hydra.run.dir={folder}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert runs.read_summary(folder).status == "complete"
+    return (folder / "run.log").read_text()
+
+
 @pytest.mark.slow
 def test_training_stopped_by_ctrl_c_or_sigterm_says_so_and_resumes(tiny_data, tmp_path):
     """Lightning ends a fit on Ctrl-C with exit status 1 and on SIGTERM with 0, printing nothing:
@@ -618,13 +633,8 @@ def test_training_stopped_by_ctrl_c_or_sigterm_says_so_and_resumes(tiny_data, tm
         # Right after the first checkpoint is committed: in epoch 1 of 0-2.
         done = signalled("ablate.runs.checkpoints:AtomicCheckpointIO.save_checkpoint", 1, f"after:{sent}", *config,
                          f"hydra.run.dir={folder}")
-        assert done.returncode == code, done.stderr[-2000:]
-        assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
-        assert runs.read_summary(folder).status == "interrupted"
-    again = command("ablate", *config, f"hydra.run.dir={tmp_path / 'SIGTERM'}")
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert "resuming" in (tmp_path / "SIGTERM" / "run.log").read_text()
-    assert runs.read_summary(tmp_path / "SIGTERM").status == "complete"
+        assert_recorded_interrupted(done, code, folder)
+    assert "resuming" in resumed_to_complete(config, tmp_path / "SIGTERM")
 
 
 @pytest.mark.slow
@@ -635,12 +645,8 @@ def test_sigterm_in_the_test_evaluation_stops_it_and_the_run_resumes(tiny_data, 
     folder = tmp_path / "run"
     done = signalled("ablate.model.lit:NormalEstimationModule.predict_step", 1, "after:SIGTERM", *config,
                      f"hydra.run.dir={folder}")
-    assert done.returncode == 143, done.stderr[-2000:]
-    assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
-    assert runs.read_summary(folder).status == "interrupted"
-    again = command("ablate", *config, f"hydra.run.dir={folder}")
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert runs.read_summary(folder).status == "complete"
+    assert_recorded_interrupted(done, 143, folder)
+    resumed_to_complete(config, folder)
 
 
 @pytest.mark.slow
@@ -651,12 +657,8 @@ def test_training_hung_up_is_recorded_interrupted_and_resumes(tiny_data, tmp_pat
     folder = tmp_path / "hup"
     done = signalled("ablate.runs.checkpoints:AtomicCheckpointIO.save_checkpoint", 1, "after:SIGHUP", *config,
                      f"hydra.run.dir={folder}")
-    assert done.returncode == 129, done.stderr[-2000:]
-    assert last_line(done) == f"interrupted: {folder} is recorded as interrupted; run the same command to resume"
-    assert runs.read_summary(folder).status == "interrupted"
-    again = command("ablate", *config, f"hydra.run.dir={folder}")
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert "resuming" in (folder / "run.log").read_text() and runs.read_summary(folder).status == "complete"
+    assert_recorded_interrupted(done, 129, folder)
+    assert "resuming" in resumed_to_complete(config, folder)
 
 
 def test_a_sweep_stopped_by_sigterm_stops_and_says_so(tiny_data, tmp_path):

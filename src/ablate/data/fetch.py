@@ -316,12 +316,16 @@ def fetch(dataset: Dataset, folder: Path | None = None, mirror: str | None = Non
     # Two fetches at once would append to the same part: the second waits for the first (an OS
     # lock: a killed fetch leaves none behind), then finds its files there.
     lock = filelock.FileLock(folder.parent / f".{folder.name}.fetch.lock")
+    waited = False
     try:
         lock.acquire(timeout=0)
     except filelock.Timeout:
         log.info("waiting for another fetch of %s into %s", dataset.name, folder)
         lock.acquire()
+        waited = True
     try:
+        if waited and _complete(dataset, folder):  # the fetch waited for did it
+            return folder
         return _fetch(dataset, folder, mirror, show)
     finally:
         lock.release()
@@ -338,8 +342,6 @@ def _complete(dataset: Dataset, folder: Path) -> bool:
 
 def _fetch(dataset: Dataset, folder: Path, mirror: str | None, show: bool) -> Path:
     marker = folder / MARKER
-    if _complete(dataset, folder):  # the fetch waited for did it
-        return folder
     for item in dataset.downloads:
         if not item.every_file and _intact(folder, item.files):
             continue
