@@ -24,12 +24,12 @@ SHAPES = ("a", "b")
 
 
 def write_run(root: Path, rel: str, overrides: list[str], seed: int, level: float,
-              pgp: float = 0.5, status: str = "complete", error: str | None = None,
+              pgp: float = 50.0, status: str = "complete", error: str | None = None,
               data: str = "meshes", budget: str = "cpu", spread: float = 0.1,
               splits: tuple[str, ...] = SPLITS, git_commit: str | None = "c0ffee") -> Path:
     """Write one run folder of `python -m ablate OVERRIDES data=DATA budget=BUDGET seed=SEED`,
     recording its choices and settings as the runner does; every split's mean RMSE is
-    ``level``, every PGP is ``pgp``; ``git_commit`` as the runner records it (None: outside git,
+    ``level``, every PGP is ``pgp`` (percent); ``git_commit`` as the runner records it (None: outside git,
     "...+dirty": uncommitted changes)."""
     run = root / rel
     run.mkdir(parents=True)
@@ -47,7 +47,7 @@ def write_run(root: Path, rel: str, overrides: list[str], seed: int, level: floa
     }
     if status == "complete":
         rows = [{"split": split, "shape": f"{shape}_{split}",
-                 "rmse": level + sign * spread * (i + 1), "pgp5": pgp, "pgp10": pgp,
+                 "rmse": level + sign * spread * (i + 1), "pgp5_percent": pgp, "pgp10_percent": pgp,
                  "n_points": 100}
                 for i, split in enumerate(splits)
                 for shape, sign in zip(SHAPES, (1, -1))]
@@ -71,10 +71,10 @@ def write_runs_tree(tmp_path: Path) -> Path:
     root = tmp_path / "runs"
     base = "meshes/cpu"
     for seed, level in ((0, 14.0), (1, 16.0)):
-        write_run(root, f"{base}/full/r256-k50-s{seed}", ["+experiment=full", "k=50"], seed, level, pgp=0.6)
+        write_run(root, f"{base}/full/r256-k50-s{seed}", ["+experiment=full", "k=50"], seed, level, pgp=60.0)
         write_run(root, f"{base}/baseline/r256-s{seed}", ["+experiment=baseline"], seed, 17.0, spread=0.2)
     write_run(root, f"{base}/topk/r256-k50-s0", ["+experiment=topk", "k=50"], 0, 16.0)
-    write_run(root, f"{base}/pca/n18-s0", ["+experiment=pca", "neighbors=18"], 0, 19.0, pgp=0.3)
+    write_run(root, f"{base}/pca/n18-s0", ["+experiment=pca", "neighbors=18"], 0, 19.0, pgp=30.0)
     write_run(root, f"{base}/full/r512-k100-s0", ["+experiment=full", "points_per_patch=512", "k=100"], 0, 0.0,
               status="failed", error="CUDA out of memory")
     (root / f"{base}/update/r256-s0/.hydra").mkdir(parents=True)

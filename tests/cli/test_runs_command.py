@@ -46,8 +46,8 @@ def test_listing_has_every_run_and_numbers_only_for_complete_ones(runs_dir):
     assert list(frame.columns[:len(FIXED_COLUMNS)]) == list(FIXED_COLUMNS)
     rows = by_run(frame)
     assert rows["status"].to_dict() == {"a": "complete", "b": "complete", "c": "failed"}
-    assert rows.loc[["a", "b"], ["rmse", "pgp5", "pgp10"]].notna().all().all()
-    assert rows.loc["c", ["rmse", "pgp5", "pgp10"]].isna().all()
+    assert rows.loc[["a", "b"], ["rmse", "pgp5_percent", "pgp10_percent"]].notna().all().all()
+    assert rows.loc["c", ["rmse", "pgp5_percent", "pgp10_percent"]].isna().all()
     assert "pidx points" in rows.loc["c", "error"]
     assert rows.loc["a", "choice.fit"] == "pca" and rows.loc["c", "choice.fit"] == "jet"
     # Settings keep the recorded Python values (an int stays an int beside a run lacking it).
@@ -64,7 +64,7 @@ def test_damaged_runs_get_no_numbers(copied):
     (copied / "d" / ".hydra").mkdir(parents=True)  # killed before it wrote its summary
     rows = by_run(runs_frame(copied))
     assert rows["status"].to_dict() == {"a": "malformed", "b": "malformed", "c": "failed", "d": "no summary"}
-    assert rows[["rmse", "pgp5", "pgp10"]].isna().all().all()
+    assert rows[["rmse", "pgp5_percent", "pgp10_percent"]].isna().all().all()
     assert "metrics.csv" in rows.loc["a", "error"] and "summary.json" in rows.loc["b", "error"]
     assert "no metrics: the run is malformed" in show(copied / "a")
 

@@ -24,11 +24,11 @@ def test_shape_metrics_known_answers():
     errors = np.array([0.0, 4.0, 6.0, 12.0])
     m = shape_metrics(errors)
     assert m["rmse"] == pytest.approx(np.sqrt((0 + 16 + 36 + 144) / 4))
-    assert m["pgp5"] == pytest.approx(0.5)
-    assert m["pgp10"] == pytest.approx(0.75)
+    assert m["pgp5_percent"] == pytest.approx(50.0)
+    assert m["pgp10_percent"] == pytest.approx(75.0)
     assert m["n_points"] == 4
     # The thresholds are strict: an error of exactly 5 degrees is not under 5.
-    assert shape_metrics(np.array([5.0]))["pgp5"] == 0.0
+    assert shape_metrics(np.array([5.0]))["pgp5_percent"] == 0.0
 
 
 def test_split_means_and_average_over_splits():
@@ -40,11 +40,11 @@ def test_split_means_and_average_over_splits():
     }
     splits = {"None": ["a", "b"], "0.012": ["c"]}
     per_shape = evaluate_shapes(predicted, truth, splits)
-    assert list(per_shape.columns) == ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
+    assert list(per_shape.columns) == ["split", "shape", "rmse", "pgp5_percent", "pgp10_percent", "n_points"]
     assert per_shape["rmse"].tolist() == pytest.approx([2, 6, 20])
     summary = summarize(per_shape)
     assert summary["None"]["rmse"] == pytest.approx(4.0)
-    assert summary["None"]["pgp5"] == pytest.approx(0.5)
+    assert summary["None"]["pgp5_percent"] == pytest.approx(50.0)
     assert summary["0.012"]["rmse"] == pytest.approx(20.0)
     # Average is the mean of the split values (4 and 20), not of the shapes.
     assert summary["Average"]["rmse"] == pytest.approx(12.0)
@@ -60,6 +60,6 @@ def test_missing_or_misshapen_prediction_is_refused():
 
 def test_summarize_keeps_split_order():
     df = pd.DataFrame(
-        {"split": ["Stripes", "None"], "shape": ["x", "y"], "rmse": [1.0, 2.0], "pgp5": [0, 0], "pgp10": [0, 0], "n_points": [1, 1]}
+        {"split": ["Stripes", "None"], "shape": ["x", "y"], "rmse": [1.0, 2.0], "pgp5_percent": [0, 0], "pgp10_percent": [0, 0], "n_points": [1, 1]}
     )
     assert list(summarize(df)) == ["Stripes", "None", "Average"]

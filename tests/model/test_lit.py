@@ -49,4 +49,4 @@ def test_validation_rmse_is_over_the_whole_validation_set(small_data):
     trainer = L.Trainer(logger=False, enable_progress_bar=False, enable_model_summary=False)
     logged = trainer.validate(module, dataloaders=DataLoader(batches, batch_size=None), verbose=False)[0]
     assert logged["val/rmse"] == pytest.approx(angles.pow(2).mean().sqrt().item(), rel=1e-5)
-    assert logged["val/pgp10"] == pytest.approx((angles < 10).float().mean().item(), rel=1e-5)
+    assert logged["val/pgp10_percent"] == pytest.approx(100 * (angles < 10).float().mean().item(), rel=1e-5)

@@ -52,7 +52,7 @@ def test_off_a_terminal_each_epoch_is_one_line_and_the_end_a_table(tmp_path):
     # Every split by its readable name, with its shapes and the summary's numbers; then where to look further.
     for split, values in summary.splits.items():
         assert re.search(rf"^{re.escape(SPLIT_LABELS[split])} +{shapes[split]} +{values['rmse']:.2f} +"
-                         rf"{values['pgp5'] * 100:.2f} +{values['pgp10'] * 100:.2f}$", table, re.MULTILINE), split
+                         rf"{values['pgp5_percent']:.2f} +{values['pgp10_percent']:.2f}$", table, re.MULTILINE), split
     assert re.search(rf"^Average +{shapes.sum()} +{summary.average['rmse']:.2f} ", table, re.MULTILINE)
     assert f"ablate runs show {tmp_path / 'run'}" in table and f"tensorboard --logdir {tmp_path / 'run'}" in table
 

@@ -25,7 +25,7 @@ def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path)
     assert summary.status == "complete" and summary.choices["fit"] == "jet"
     assert summary.settings["fit.order"] == 2 and summary.settings["learned"] is False
     metrics = pd.read_csv(tmp_path / runs.METRICS_CSV, keep_default_na=False)
-    assert list(metrics.columns) == ["split", "shape", "rmse", "pgp5", "pgp10", "n_points"]
+    assert list(metrics.columns) == ["split", "shape", "rmse", "pgp5_percent", "pgp10_percent", "n_points"]
     assert metrics["split"].unique().tolist() == ["None", "0.00125", "0.006", "0.012", "Gradient", "Stripes"]
     assert (metrics["n_points"] == 1000).all()  # every .pidx point of every test shape
     splits = summary.splits
@@ -35,7 +35,7 @@ def test_classic_jet_over_the_whole_default_benchmark(procedural_root, tmp_path)
     assert summary.average["rmse"] == pytest.approx(np.mean([v["rmse"] for v in splits.values()]))
     # The analytic sphere is smooth: a clean 2-jet is nearly exact there.
     sphere = metrics.set_index("shape").loc["sphere_analytic"]
-    assert sphere["rmse"] < 0.5 and sphere["pgp5"] == 1.0
+    assert sphere["rmse"] < 0.5 and sphere["pgp5_percent"] == 100.0
     # Predicted normals in PCPNet's result layout, one line per evaluated point.
     normals = np.loadtxt(tmp_path / runs.NORMALS_DIR / "sphere_analytic.normals")
     assert normals.shape == (1000, 3)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -31,4 +32,12 @@ def test_tables_1_to_3_have_the_committed_numbers(rebuilt, name):
     # Columns added to a table since that commit (Table 1's other learned families) are not in it.
     ours = ours[ours["column"].isin(committed["column"])].reset_index(drop=True).astype(committed.dtypes.to_dict())
     assert len(committed) > 200
-    pd.testing.assert_frame_equal(ours, committed)
+    # PGP's means are now taken in percent, not taken as fractions and then scaled: the same numbers
+    # to within rounding in the last of 16 digits. An empty cell (no run) must stay empty.
+    numbers = ["mean", "std"]
+    pd.testing.assert_frame_equal(ours.drop(columns=numbers), committed.drop(columns=numbers))
+    for column in numbers:
+        assert (ours[column] == "").equals(committed[column] == ""), column
+        filled = committed[column] != ""
+        np.testing.assert_allclose(ours.loc[filled, column].astype(float), committed.loc[filled, column].astype(float),
+                                   rtol=1e-12, err_msg=column)

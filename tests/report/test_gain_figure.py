@@ -103,7 +103,7 @@ def _built(levels: dict[str, list[float]], paper: dict[str, float] | None = None
     columns = tuple(Column(label, (f"+experiment={label}",), paper=(*[1.0] * len(SPLITS), paper[label])
                            if label in paper else None) for label in levels)
     rows = [{"experiment": label, "learned": canonical(True), "seed": seed, "split": split, "shape": f"s_{split}",
-             "rmse": level, "pgp5": 0.5, "pgp10": 0.5, "n_points": 100, "run_dir": f"{label}-s{seed}",
+             "rmse": level, "pgp5_percent": 50.0, "pgp10_percent": 50.0, "n_points": 100, "run_dir": f"{label}-s{seed}",
              "finished": "2025", "git_commit": "c0ffee"}
             for label, seeds in levels.items() for seed, level in enumerate(seeds) for split in SPLITS]
     spec = TableSpec("t", "t", columns, seeds=(0, 1))

@@ -41,7 +41,7 @@ def test_mean_std_over_seeds_and_single_seed(report):
     assert rmse.loc["None", "Ours 256"] == "15.00 ± 1.41*"
     assert rmse.loc[AVERAGE, "Ours 256"] == "15.00 ± 1.41*"
     assert rmse.loc["Stripes", "PCA small"] == "19.00"
-    pgp = _table(report, "table1").metrics["pgp5"].text
+    pgp = _table(report, "table1").metrics["pgp5_percent"].text
     assert pgp.loc["None", "Ours 256"] == "60.00 ± 0.00*"  # percent
     assert pgp.loc["None", "PCA small"] == "30.00"
 
@@ -51,7 +51,7 @@ def test_bold_best_of_our_columns_only(report):
     # The paper's 5.33 is lower than our 15.00, but reference columns never take part.
     assert rmse.bold.loc["None"][rmse.bold.loc["None"]].index.tolist() == ["Ours 256"]
     assert not rmse.bold.filter(like=PAPER_PREFIX).to_numpy().any()
-    pgp = _table(report, "table1").metrics["pgp10"]
+    pgp = _table(report, "table1").metrics["pgp10_percent"]
     assert pgp.bold.loc[AVERAGE, "Ours 256"] and not pgp.bold.loc[AVERAGE, "PCA small"]
     md = (report.files[0].parent / "table1.md").read_text()
     assert "**15.00 ± 1.41**" in md
@@ -66,7 +66,7 @@ def test_reference_columns_follow_ours_and_are_the_papers(report):
     assert text.loc[AVERAGE, "paper: DeepFit"] == "11.80"
     # PGP has no paper numbers.
     assert not any(c.startswith(PAPER_PREFIX)
-                   for c in _table(report, "table1").metrics["pgp5"].text.columns)
+                   for c in _table(report, "table1").metrics["pgp5_percent"].text.columns)
 
 
 def test_missing_cells_marked_and_listed(report):

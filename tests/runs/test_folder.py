@@ -1,5 +1,6 @@
 """Run folders: atomic writes, completeness, one writer at a time."""
 
+import hashlib
 import json
 import os
 import signal
@@ -39,7 +40,7 @@ def test_written_files_honour_the_umask(tmp_path):
 
 def complete_run(run_dir, identity="abc"):
     per_shape = pd.DataFrame({"split": ["None", "None", "0.006"], "shape": ["a", "b", "a_n"],
-                              "rmse": [1.0, 2.0, 3.0], "pgp5": [1.0, 0.5, 0.2], "pgp10": [1.0, 1.0, 0.5],
+                              "rmse": [1.0, 2.0, 3.0], "pgp5_percent": [100.0, 50.0, 20.0], "pgp10_percent": [100.0, 100.0, 50.0],
                               "n_points": [10, 10, 10]})
     folder = runs.RunFolder(run_dir)
     run_dir.mkdir(exist_ok=True)
@@ -67,7 +68,7 @@ def test_is_complete_needs_status_identity_and_the_metrics_as_written(tmp_path):
 
 def test_bad_metric_values_name_the_line():
     frame = pd.DataFrame({"split": ["None", "None"], "shape": ["a", "b"], "rmse": ["1.5", "abc"],
-                          "pgp5": [1, 1], "pgp10": [1, 1], "n_points": [3, 3]})
+                          "pgp5_percent": [100, 100], "pgp10_percent": [100, 100], "n_points": [3, 3]})
     with pytest.raises(runs.RunFolderError, match=r"^m.csv line 3: rmse='abc' is not a valid number$"):
         runs.check_metrics(frame, "m.csv")
     frame["rmse"] = ["1.5", "2"]
@@ -102,12 +103,13 @@ def test_claim_refuses_another_config_and_an_unreadable_summary(tmp_path):
             with pytest.raises(runs.RunFolderError, match="holds another configuration's run"):
                 folder.claim("xyz", force=force)
         # A newer ablate's run (issue 33: the message advised deleting it): upgrade, or another folder.
-        newer = {**json.loads((tmp_path / runs.SUMMARY).read_text()), "schema": 3}
+        newer = {**json.loads((tmp_path / runs.SUMMARY).read_text()), "schema": runs.SCHEMA_VERSION + 1}
         atomic_write_text(tmp_path / runs.SUMMARY, json.dumps(newer))
         for force in (False, True):
             with pytest.raises(runs.RunFolderError) as refused:
                 folder.claim("abc", force=force)
-            assert str(refused.value) == (f"{tmp_path / runs.SUMMARY}: schema 3: this ablate reads 1 and 2; upgrade "
+            assert str(refused.value) == (f"{tmp_path / runs.SUMMARY}: schema {runs.SCHEMA_VERSION + 1}: this ablate reads "
+                                          f"1 to {runs.SCHEMA_VERSION}; upgrade "
                                           "ablate to read it, or give this run another folder (hydra.run.dir=...)")
         atomic_write_text(tmp_path / runs.SUMMARY, "{")
         with pytest.raises(runs.RunFolderError, match=r"summary.json: unreadable"):
@@ -147,13 +149,16 @@ assert os.umask(0) == 0o027 and torch.get_num_threads() == threads
 
 
 def test_a_summary_of_schema_1_reads_and_an_unknown_schema_is_refused(tmp_path):
-    """Summaries written before the schema had a version (every committed run's) read as version 1,
-    their provenance unknown but their commit's; a newer schema is refused by name."""
-    shipped = runs.read_summary(Path(runs.__file__).parents[1] / "shipped" / "full-cpu")
-    assert shipped.schema == 1 and shipped.provenance is None and shipped.dirty is False and shipped.complete
+    """Summaries written before the schema had a version (the shipped model's, before PGP was
+    named for its unit) read as version 1, their provenance unknown but their commit's; a newer
+    schema is refused by name."""
     data = json.loads((Path(runs.__file__).parents[1] / "shipped" / "full-cpu" / runs.SUMMARY).read_text())
+    (tmp_path / runs.SUMMARY).write_text(json.dumps({k: v for k, v in data.items() if k != "schema"}))
+    unversioned = runs.load_summary(tmp_path)
+    assert unversioned.schema == 1 and unversioned.provenance is None and unversioned.dirty is False
+    assert unversioned.complete
     (tmp_path / runs.SUMMARY).write_text(json.dumps({**data, "schema": 99}))
-    with pytest.raises(ValueError, match=r"summary.json: schema 99: this ablate reads 1 and 2; upgrade ablate"):
+    with pytest.raises(ValueError, match=r"summary.json: schema 99: this ablate reads 1 to 3; upgrade ablate"):
         runs.load_summary(tmp_path)
     (tmp_path / runs.SUMMARY).write_text(json.dumps({k: v for k, v in data.items() if k != "identity"}))
     with pytest.raises(ValueError, match=r"summary.json: identity = None: expected dict"):
@@ -197,3 +202,37 @@ def test_provenance_names_a_dirty_tree_by_the_digest_of_its_diff(tmp_path):
     commit, record = provenance(tmp_path)
     assert commit == f"{head}+dirty" and record["dirty"] is True
     assert record["diff_sha256"] == hashlib.sha256(git("diff", "HEAD", "--binary").encode()).hexdigest()
+
+
+def test_a_run_written_with_pgp_as_a_fraction_reads_in_percent(tmp_path):
+    """Runs and results.csv files written before PGP was named for its unit (schema 2: pgp5 and pgp10
+    as fractions, to 6 decimals) read as today's: pgp5_percent and pgp10_percent, in percent, exactly
+    the decimals the file holds; the run stays complete and its table cells are those it had."""
+    from ablate.runs.catalogue import collect_runs, read_table
+    from ablate.runs.identity import identity_hash
+
+    run_dir = tmp_path / "runs" / "old"
+    run_dir.mkdir(parents=True)
+    data = b"split,shape,rmse,pgp5,pgp10,n_points\nNone,a,1.500000,0.568000,0.912000,250\nNone,b,2.500000,0.432000,1.000000,250\n"
+    (run_dir / runs.METRICS_CSV).write_bytes(data)
+    fractions = {"rmse": 2.0, "pgp5": 0.5, "pgp10": 0.956}
+    summary = {"schema": 2, "status": "complete", "config_hash": identity_hash({}), "identity": {}, "settings": {},
+               "metrics": {"sha256": hashlib.sha256(data).hexdigest(), "rows": 2, "shapes_per_split": {"None": 2},
+                           "n_points": 500},
+               "splits": {"None": fractions}, "average": fractions, "validation": {"rmse": 3.0, "pgp10": 0.25}}
+    (run_dir / runs.SUMMARY).write_text(json.dumps(summary))
+    state = runs.read_state(run_dir)
+    assert state.status == "complete", state.error
+    assert state.summary.schema == 2  # the version that wrote it, still said
+    assert state.summary.average == {"rmse": 2.0, "pgp5_percent": 50.0, "pgp10_percent": 95.6}
+    assert state.summary.validation == {"rmse": 3.0, "pgp10_percent": 25.0}
+    assert state.metrics["pgp5_percent"].tolist() == [56.8, 43.2]  # not 56.79999999999999
+    assert state.metrics["pgp10_percent"].tolist() == [91.2, 100.0]
+    assert "pgp5" not in state.metrics.columns
+
+    results = collect_runs(tmp_path / "runs")
+    legacy = results.rename(columns={"pgp5_percent": "pgp5", "pgp10_percent": "pgp10"})
+    legacy[["pgp5", "pgp10"]] /= 100
+    legacy.to_csv(tmp_path / "results.csv", index=False)
+    back = read_table(tmp_path / "results.csv")
+    assert back["pgp5_percent"].tolist() == [56.8, 43.2] and "pgp5" not in back.columns

@@ -18,7 +18,8 @@ import pandas as pd
 from ablate.cli import guarded
 from ablate.core.config import ConfigError
 from ablate.cli.runs_text import diff, show
-from ablate.core.console import text_table
+from ablate.core.console import number, text_table
+from ablate.core.metrics import METRICS
 from ablate.runs.catalogue import CHOICE, runs_frame, select
 from ablate.runs.schema import SUMMARY
 
@@ -41,15 +42,15 @@ def table(frame: pd.DataFrame) -> str:
     runs, key settings, seed, Average metrics (PGP in %), commit and finish time."""
     choices = [c for c in frame.columns if c.startswith(CHOICE) and frame[c].astype(str).nunique() > 1]
     settings = [c for c in KEY_SETTINGS if c in frame.columns]
-    columns = ["run", "status", "experiment", *choices, *settings, "seed", "rmse", "pgp5", "pgp10", "commit", "finished"]
+    columns = ["run", "status", "experiment", *choices, *settings, "seed", *METRICS, "commit", "finished"]
     header = [c.removeprefix(CHOICE) if c.startswith(CHOICE) else c.rsplit(".", 1)[-1] for c in columns]
     header[-5:-2] = ["rmse", "pgp5%", "pgp10%"]
 
     def cell(column: str, value) -> str:
         if value is None or (isinstance(value, float) and pd.isna(value)):
             return ""
-        if column in ("rmse", "pgp5", "pgp10"):
-            return f"{value * (1 if column == 'rmse' else 100):.2f}"
+        if column in METRICS:
+            return number(value)
         if column == "finished":
             return str(value)[:16].replace("T", " ")  # to the minute
         return str(value)

@@ -12,8 +12,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ablate.core.console import SCALE, TITLES, metrics_table, missing, number, split_order, text_table
-from ablate.core.metrics import METRICS
+from ablate.core.console import metrics_table, missing, number, split_order, text_table
+from ablate.core.metrics import METRIC_NAMES, METRICS
 from ablate.core.splits import SPLIT_LABELS
 from ablate.report.tables import MIN_PAIRS, MISSING, paired_test
 from ablate.runs.catalogue import CHOICE, canonical
@@ -105,15 +105,15 @@ def diff(a: Path, b: Path) -> str:
         return "\n".join([*lines, *lacking])
     header, rows = ["split"], []
     for m in METRICS:
-        title = TITLES[m].split()[0]
+        title = METRIC_NAMES[m]
         header += [f"{title} A", f"{title} B", "B−A"]
     for split, label in [*((s, SPLIT_LABELS.get(s, s)) for s in split_order(sa.splits or {}, sb.splits or {})), (None, "Average")]:
         ma, mb = [((s.splits or {}).get(split, {}) if split else s.average or {}) for s in (sa, sb)]
         row = [label]
         for m in METRICS:
             x, y = ma.get(m), mb.get(m)
-            delta = "" if missing(x) or missing(y) else f"{(y - x) * SCALE[m]:+.2f}"
-            row += [number(x, m), number(y, m), delta]
+            delta = "" if missing(x) or missing(y) else f"{y - x:+.2f}"
+            row += [number(x), number(y), delta]
         rows.append(row)
     lines += ["metrics (PGP in %):", text_table(header, rows, right=tuple(range(1, len(header)))), ""]
     # One run a side has no seed spread: the only test is whether the difference holds over these shapes.

@@ -145,8 +145,7 @@ class CountProgress:
                  duration((self.total - self.done) / rate))
 
 
-TITLES = {"rmse": "RMSE (°)", "pgp5": "PGP5 (%)", "pgp10": "PGP10 (%)"}
-SCALE = {"rmse": 1.0, "pgp5": 100.0, "pgp10": 100.0}  # PGP is stored as a fraction, shown in percent
+TITLES = {"rmse": "RMSE (°)", "pgp5_percent": "PGP5 (%)", "pgp10_percent": "PGP10 (%)"}
 
 
 def text_table(header: list[str], rows: list[list[str]], right: tuple[int, ...] = ()) -> str:
@@ -165,9 +164,9 @@ def missing(cell) -> bool:
     return cell is None or (isinstance(cell, float) and math.isnan(cell))
 
 
-def number(value, metric: str) -> str:
-    """A metric as shown: degrees, or PGP in percent; empty where missing."""
-    return "" if missing(value) else f"{value * SCALE[metric]:.2f}"
+def number(value) -> str:
+    """A metric as shown (degrees, or PGP in percent) to 2 decimals; empty where missing."""
+    return "" if missing(value) else f"{value:.2f}"
 
 
 def split_order(*split_metrics: Mapping[str, object]) -> list[str]:
@@ -179,7 +178,7 @@ def split_order(*split_metrics: Mapping[str, object]) -> list[str]:
 def metrics_table(splits: Mapping[str, Mapping[str, float]], average: Mapping[str, float], shapes: Mapping[str, int]) -> str:
     """RMSE / PGP5 / PGP10 of each split (readable names, the paper's order) and their Average, with
     the test shapes scored in each (shapes: split -> count)."""
-    rows = [[SPLIT_LABELS.get(s, s), str(shapes.get(s, 0)), *(number(splits[s].get(m), m) for m in METRICS)]
+    rows = [[SPLIT_LABELS.get(s, s), str(shapes.get(s, 0)), *(number(splits[s].get(m)) for m in METRICS)]
             for s in split_order(splits)]
-    rows.append(["Average", str(sum(shapes.values())), *(number(average.get(m), m) for m in METRICS)])
+    rows.append(["Average", str(sum(shapes.values())), *(number(average.get(m)) for m in METRICS)])
     return text_table(["split", "shapes", *(TITLES[m] for m in METRICS)], rows, right=(1, 2, 3, 4))

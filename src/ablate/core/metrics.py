@@ -12,7 +12,13 @@ if TYPE_CHECKING:
     import pandas as pd
 
 PGP_THRESHOLDS = (5.0, 10.0)
-METRICS = ("rmse", "pgp5", "pgp10")
+# RMSE in degrees; PGP, the share of points whose error is under 5° / 10°, in percent, as the
+# paper's tables give it: one unit in every file, frame and table, and the name says which.
+METRICS = ("rmse", "pgp5_percent", "pgp10_percent")
+# Each metric as tables and prose name it.
+METRIC_NAMES = {"rmse": "RMSE", "pgp5_percent": "PGP5", "pgp10_percent": "PGP10"}
+# Files written before PGP was named for its unit hold it as a fraction under these names.
+PGP_FRACTIONS = {"pgp5": "pgp5_percent", "pgp10": "pgp10_percent"}
 # The columns of a per-shape results frame (and of a run's metrics.csv).
 SHAPE_COLUMNS = ("split", "shape", *METRICS, "n_points")
 
@@ -32,14 +38,14 @@ def angle_errors(predicted: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 def shape_metrics(errors: np.ndarray) -> dict[str, float]:
-    """RMSE (degrees) and the fraction of points under 5° and 10° (PGP5, PGP10)."""
+    """RMSE (degrees) and the percentage of points under 5° and 10° (PGP5, PGP10)."""
     e = np.asarray(errors, dtype=np.float64)
     if e.size == 0:
         raise ValueError("cannot evaluate a shape with no evaluation points")
     return {
         "rmse": float(np.sqrt(np.mean(e**2))),
-        "pgp5": float(np.mean(e < PGP_THRESHOLDS[0])),
-        "pgp10": float(np.mean(e < PGP_THRESHOLDS[1])),
+        "pgp5_percent": float(100.0 * np.mean(e < PGP_THRESHOLDS[0])),
+        "pgp10_percent": float(100.0 * np.mean(e < PGP_THRESHOLDS[1])),
         "n_points": int(e.size),
     }
 
@@ -49,7 +55,7 @@ def evaluate_shapes(
     truth: Mapping[str, np.ndarray],
     splits: Mapping[str, Sequence[str]],
 ) -> pd.DataFrame:
-    """One row per (split, shape): columns split, shape, rmse, pgp5, pgp10, n_points.
+    """One row per (split, shape): columns split, shape, rmse, pgp5_percent, pgp10_percent, n_points.
 
     predicted, truth: shape name -> (M, 3) normals at that shape's evaluation points.
     """
@@ -75,3 +81,27 @@ def summarize(per_shape: pd.DataFrame) -> dict[str, dict[str, float]]:
     summary = {split: {m: float(row[m]) for m in METRICS} for split, row in by_split.iterrows()}
     summary["Average"] = {m: float(by_split[m].mean()) for m in METRICS}
     return summary
+
+
+def percent_from_fractions(metrics: Mapping[str, float]) -> dict[str, float]:
+    """Metrics as a file written before PGP was named for its unit holds them ({rmse, pgp5,
+    pgp10}, PGP a fraction), under today's names and in percent; today's pass unchanged."""
+    return {PGP_FRACTIONS.get(k, k): (100.0 * v if k in PGP_FRACTIONS and type(v) in (int, float) else v)
+            for k, v in metrics.items()}
+
+
+def percent_columns(frame: pd.DataFrame) -> pd.DataFrame:
+    """A per-shape frame read from a file written before PGP was named for its unit (columns
+    pgp5, pgp10: fractions written to 6 decimals), with today's columns in percent; rounded to
+    the 4 decimals those fractions carry, so that 0.568 reads as 56.8, not 56.79999999999999."""
+    import pandas as pd
+
+    legacy = {old: new for old, new in PGP_FRACTIONS.items() if old in frame.columns and new not in frame.columns}
+    if not legacy:
+        return frame
+    frame = frame.rename(columns=legacy)
+    for column in legacy.values():
+        numeric = pd.to_numeric(frame[column], errors="coerce")
+        # A cell that is no number stays as it was, for the file's checks to name.
+        frame[column] = frame[column].where(numeric.isna(), (100.0 * numeric).round(4))
+    return frame

@@ -106,7 +106,7 @@ class NormalEstimationModule(L.LightningModule):
         # metrics' compute() already reduces over the processes of a multi-device run, so every
         # rank logs the same value (sync_dist only says so to Lightning).
         self.log("val/rmse", self.val_squared_angle.compute().sqrt(), prog_bar=True, sync_dist=True)
-        self.log("val/pgp10", self.val_within_10.compute(), sync_dist=True)
+        self.log("val/pgp10_percent", 100.0 * self.val_within_10.compute(), sync_dist=True)
         self.val_squared_angle.reset()
         self.val_within_10.reset()
 

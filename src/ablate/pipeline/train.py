@@ -162,10 +162,10 @@ def train(trainer: L.Trainer, module: NormalEstimationModule, datamodule, run_di
 
 
 def last_validation(trainer: L.Trainer, module: NormalEstimationModule, datamodule) -> dict[str, float]:
-    """The trained network's {rmse (degrees), pgp10} on the validation shapes: what a search may
+    """The trained network's {rmse (degrees), pgp10_percent} on the validation shapes: what a search may
     minimise without looking at the test splits. A run resumed after its last epoch validates again."""
     if "val/rmse" not in trainer.callback_metrics:
         trainer.validate(module, datamodule=datamodule, verbose=False)
-    return {name: float(trainer.callback_metrics[f"val/{name}"]) for name in ("rmse", "pgp10")}
+    return {name: float(trainer.callback_metrics[f"val/{name}"]) for name in ("rmse", "pgp10_percent")}
 
 

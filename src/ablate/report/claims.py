@@ -13,7 +13,7 @@ another such pair (a gain larger than another gain):
         table: table3
         column: 256 +update+top-k
         against: 256 baseline
-        expect: better                        # or worse; metric: rmse (default) | pgp5 | pgp10
+        expect: better                        # or worse; metric: rmse (default) | pgp5_percent | pgp10_percent
       - id: t7-update-grows
         says: the update's gain grows from x1 to x4
         table: table7
@@ -38,13 +38,14 @@ import pandas as pd
 import yaml
 
 from ablate.core.config import ConfigError
+from ablate.core.metrics import METRIC_NAMES
 from ablate.core.statistics import ALPHA, Comparison
 
 from .tables import AVERAGE, METRIC_TITLES, TableResult, contrast_of, pooled_std
 
 CLAIMS_YAML, CLAIMS_MD, CLAIMS_CSV = "claims.yaml", "claims.md", "claims.csv"
 VERDICTS = ("supported", "direction only", "not supported", "contradicted")
-UNITS = {"rmse": "°", "pgp5": " pp", "pgp10": " pp"}
+UNITS = {"rmse": "°", "pgp5_percent": " pp", "pgp10_percent": " pp"}
 CLAIM_COLUMNS = ["id", "says", "table", "compared", "metric", "gain", "ci_low", "ci_high", "p_seed", "seeds",
                  "detectable", "verdict", "quote", "other_metrics"]
 _KEYS = {"id", "says", "table", "column", "against", "than", "expect", "metric", "row"}
@@ -174,7 +175,7 @@ def evaluate_claims(claims: list[Claim], tables: list[TableResult], where: Path)
         for metric in (m for m in METRIC_TITLES if m != claim.metric):
             other = measured(metric)
             if verdict(other) != own:
-                others.append(f"{metric.upper()}: {quote(other.gain, other.low, other.high, other.p_seed, seeds, verdict(other), metric)}")
+                others.append(f"{METRIC_NAMES[metric]}: {quote(other.gain, other.low, other.high, other.p_seed, seeds, verdict(other), metric)}")
         records.append({
             "id": claim.id, "says": claim.says, "table": claim.table,
             "compared": f"{claim.compared()}, {claim.row}", "metric": claim.metric, "gain": main.gain,
@@ -206,7 +207,7 @@ def claims_markdown(frame: pd.DataFrame) -> str:
 
     shown = pd.DataFrame({
         "claim": [f'<a id="{row.id}"></a>{row.says}' for row in frame.itertuples()],
-        "table": frame["table"], "compared": frame["compared"], "metric": frame["metric"].str.upper(),
+        "table": frame["table"], "compared": frame["compared"], "metric": frame["metric"].map(METRIC_NAMES),
         "gain [95% CI]": [f"{num(r.gain)} [{num(r.ci_low)}, {num(r.ci_high)}]" for r in frame.itertuples()],
         "p (seeds)": frame["p_seed"].map(lambda v: "n/a" if math.isnan(v) else f"{v:.2g}"),
         "seeds": frame["seeds"], "detectable": frame["detectable"].map(num), "verdict": frame["verdict"],

@@ -15,6 +15,7 @@ from ablate.core.config import ConfigError
 from ablate.runs import git_commit
 
 from ablate.core.splits import SPLIT_LABELS
+from ablate.core.metrics import METRIC_NAMES
 from ablate.core.statistics import ALPHA, POWER
 
 from .claims import CLAIMS_MD
@@ -346,12 +347,12 @@ def table_latex(result: TableResult, prov: Provenance) -> str:
         ours = [c for c in table.text.columns if not c.startswith(PAPER_PREFIX)]
         paper = [c for c in table.text.columns if c.startswith(PAPER_PREFIX)]
         parts.append(to_latex(_marked(labelled(table.text[ours]), marks), _marked(labelled(table.bold[ours]), marks),
-                              f"{spec.title}: {METRIC_TITLES[metric]}", f"tab:{spec.name}-{metric}", footnote,
+                              f"{spec.title}: {METRIC_TITLES[metric]}", f"tab:{spec.name}-{METRIC_NAMES[metric].lower()}", footnote,
                               transposable=True))
         if paper:
             reported = labelled(table.text[paper]).rename(columns=lambda c: c[len(PAPER_PREFIX):])
             parts.append(to_latex(reported, None, f"{spec.title}: {METRIC_TITLES[metric]} reported by the paper",
-                                  f"tab:{spec.name}-{metric}-paper", transposable=True))
+                                  f"tab:{spec.name}-{METRIC_NAMES[metric].lower()}-paper", transposable=True))
     if not result.significance.empty:
         parts.append(to_latex(significance_text(result.significance), None, f"{spec.title}: significance (RMSE)",
                               f"tab:{spec.name}-significance", SIGNIFICANCE_KEY))

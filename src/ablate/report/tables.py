@@ -31,10 +31,8 @@ DECIMALS = 2
 # smallest p with 5 pairs is 0.0625), so below that the test says nothing: report n/a.
 MIN_PAIRS = 6
 # Lower is better for the angle error, higher for the share of good points.
-LOWER_IS_BETTER = {"rmse": True, "pgp5": False, "pgp10": False}
-METRIC_TITLES = {"rmse": "RMSE (degrees)", "pgp5": "PGP5 (%)", "pgp10": "PGP10 (%)"}
-# PGP is stored as a fraction; the tables show percent.
-METRIC_SCALE = {"rmse": 1.0, "pgp5": 100.0, "pgp10": 100.0}
+LOWER_IS_BETTER = {"rmse": True, "pgp5_percent": False, "pgp10_percent": False}
+METRIC_TITLES = {"rmse": "RMSE (degrees)", "pgp5_percent": "PGP5 (%)", "pgp10_percent": "PGP10 (%)"}
 USED_COLUMNS = ["column", "run_dir", "seed", "git_commit", "cpu"]
 # The gains (degrees) whose seeds-needed the significance rows give.
 NEEDED_FOR = (0.1, 0.2)
@@ -148,7 +146,7 @@ def per_seed(rows: pd.DataFrame, metric: str, splits: tuple[str, ...]) -> pd.Dat
     """seeds x (splits, Average): split means over shapes, and their Average (NaN unless all exist)."""
     # dropna=False: an external result has no seed (one run serves every seed, as a classic one).
     means = rows.groupby(["seed", "split"], dropna=False)[metric].mean().unstack("split")
-    means = means.reindex(columns=list(splits)).astype(float) * METRIC_SCALE[metric]
+    means = means.reindex(columns=list(splits)).astype(float)
     means[AVERAGE] = means.mean(axis=1, skipna=False)
     return means
 
@@ -267,7 +265,7 @@ def _clouds(rows: pd.DataFrame, metric: str, splits: tuple[str, ...]) -> pd.Data
     # A classic column's one run has no seed (NaN), which a pivot would drop.
     rows = rows[rows["split"].isin(splits)].assign(seed=rows["seed"].fillna(-1))
     return rows.pivot_table(index="seed", columns=["split", "shape"], values=metric, dropna=False,
-                            aggfunc="mean").astype(float) * METRIC_SCALE[metric]
+                            aggfunc="mean").astype(float)
 
 
 def contrast_of(spec: TableSpec, column_rows: dict[str, pd.DataFrame], learned: dict[str, bool],

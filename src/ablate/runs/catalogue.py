@@ -21,6 +21,7 @@ import pandas as pd
 import yaml
 
 from ablate.core.console import missing
+from ablate.core.metrics import PGP_FRACTIONS, percent_columns
 
 from ablate.runs.folder import RunFolderError, check_metrics, read_state
 from ablate.runs.identity import benchmark_id, selected_choices
@@ -67,9 +68,9 @@ def read_table(path: Path, columns: tuple[str, ...] = RESULT_COLUMNS) -> pd.Data
     """Read a metrics/results CSV keeping split names, hashes, choices and settings as text."""
     try:
         header = pd.read_csv(path, nrows=0).columns
-        known = set(RESULT_COLUMNS) - set(TEXT_COLUMNS)
+        known = (set(RESULT_COLUMNS) | set(PGP_FRACTIONS)) - set(TEXT_COLUMNS)
         text = {c: str for c in header if c not in known}
-        frame = pd.read_csv(path, dtype=text, keep_default_na=False, na_values=[""])
+        frame = percent_columns(pd.read_csv(path, dtype=text, keep_default_na=False, na_values=[""]))
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not a results table ({str(exc).strip()})") from None
     for column in ADDED_COLUMNS:
@@ -290,7 +291,7 @@ def short_commit(summary: Summary) -> str | None:
 def runs_frame(runs_dir: Path = Path("runs")) -> pd.DataFrame:
     """One row per run folder under ``runs_dir`` (none if it does not exist): the
     :data:`FIXED_COLUMNS`, then ``choice.<group>`` per group choice, then the settings as dotted
-    columns holding their Python values. rmse/pgp5/pgp10 (the Average) are NaN unless the run
+    columns holding their Python values. rmse/pgp5_percent/pgp10_percent (the Average) are NaN unless the run
     is complete and intact."""
     runs_dir = Path(runs_dir)
     records = []

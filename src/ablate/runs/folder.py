@@ -24,14 +24,14 @@ import numpy as np
 import pandas as pd
 
 from ablate.core.atomic import atomic_write_bytes, atomic_write_text, is_temporary, remove_leftovers
-from ablate.core.metrics import summarize
+from ablate.core.metrics import METRICS, percent_columns, summarize
 from .provenance import now
 from .identity import flat_settings, identity_hash
 from .schema import ERROR, JOB_LOG, LAUNCH_DIR, LOCK, METRICS_CSV, OWNER, SHAPE_COLUMNS, NewerSchemaError, SUMMARY, Summary, load_summary, read_summary, write_summary
 
 
 # What the evaluation can give: an unoriented angle error in degrees, a share of points.
-METRIC_RANGES = {"rmse": (0.0, 90.0), "pgp5": (0.0, 1.0), "pgp10": (0.0, 1.0)}
+METRIC_RANGES = {"rmse": (0.0, 90.0), "pgp5_percent": (0.0, 100.0), "pgp10_percent": (0.0, 100.0)}
 
 
 class RunFolderError(RuntimeError):
@@ -86,13 +86,13 @@ def check_metrics(frame: pd.DataFrame, source: str) -> pd.DataFrame:
     ``frame`` is (part of) a CSV file read with its default index, so row label i is file
     line i + 2 (after the header); ``source`` names the file in the message.
     """
-    frame = frame.copy()
+    frame = percent_columns(frame.copy())
     missing = [c for c in SHAPE_COLUMNS if c not in frame.columns]
     if missing:
         raise RunFolderError(f"{source}: lacks columns {', '.join(missing)}")
     if frame.empty:
         raise RunFolderError(f"{source}: no rows")
-    for column in ("rmse", "pgp5", "pgp10", "n_points"):
+    for column in (*METRICS, "n_points"):
         values = pd.to_numeric(frame[column], errors="coerce").astype(float)
         bad = ~np.isfinite(values)
         if column == "n_points":
@@ -181,8 +181,10 @@ def numbers_disagree(summary: Summary, metrics: pd.DataFrame) -> str | None:
     for split, values in summarize(metrics).items():
         for metric, value in values.items():
             said = recorded.get(split, {}).get(metric)
-            # metrics.csv holds each shape's numbers to 6 decimals; their means agree to well within 1e-5.
-            if not isinstance(said, (int, float)) or not abs(said - value) <= 1e-5:
+            # metrics.csv holds each shape's numbers to 6 decimals (PGP to 4 where it was written as a
+            # fraction): their means agree to well within 1e-5 (1e-3).
+            tolerance = 1e-5 if metric == "rmse" else 1e-3
+            if not isinstance(said, (int, float)) or not abs(said - value) <= tolerance:
                 return f"{split} {metric} is {said} there but {value:.6g} by metrics.csv"
     return None
 

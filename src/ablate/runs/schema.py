@@ -2,7 +2,8 @@
 
 Every reader and writer of ``summary.json`` goes through :class:`Summary` (:func:`read_summary`,
 :func:`write_summary`). A summary carries the schema version it was written with; summaries
-written before versions were recorded (version 1) read with the fields they lack absent.
+written before versions were recorded (version 1) read with the fields they lack absent; those
+of versions 1 and 2, which hold PGP as a fraction, read with it in percent.
 """
 
 from __future__ import annotations
@@ -14,11 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from ablate.core.splits import SPLIT_LABELS, SPLITS
-from ablate.core.metrics import METRICS, SHAPE_COLUMNS
+from ablate.core.metrics import METRICS, SHAPE_COLUMNS, percent_from_fractions
 
 from ablate.core.atomic import atomic_write_text
 
-SCHEMA_VERSION = 2  # 2: provenance (dirty tree, diff digest, package versions) and the version itself
+# 2: provenance (dirty tree, diff digest, package versions) and the version itself;
+# 3: PGP in percent, named pgp5_percent / pgp10_percent (before: fractions named pgp5 / pgp10).
+SCHEMA_VERSION = 3
 __all__ = ["METRICS", "SHAPE_COLUMNS", "SPLITS", "SPLIT_LABELS", "Summary", "read_summary", "write_summary"]
 
 # The files of a run folder.
@@ -57,9 +60,9 @@ class Summary:
     finished: str | None = None
     error: str | None = None
     metrics: dict | None = None  # metrics.csv's SHA-256, rows and points (ablate.runs.folder)
-    splits: dict | None = None  # split -> {rmse, pgp5, pgp10}
-    average: dict | None = None  # {rmse, pgp5, pgp10}
-    validation: dict | None = None  # a learned run's last-epoch {rmse, pgp10} on the validation shapes
+    splits: dict | None = None  # split -> {rmse, pgp5_percent, pgp10_percent}
+    average: dict | None = None  # {rmse, pgp5_percent, pgp10_percent}
+    validation: dict | None = None  # a learned run's last-epoch {rmse, pgp10_percent} on the validation shapes
     schema: int = SCHEMA_VERSION
 
     @classmethod
@@ -73,10 +76,19 @@ class Summary:
         for key, kind in (("status", str), ("config_hash", str), ("identity", dict), ("settings", dict)):
             if not isinstance(values.get(key), kind):
                 raise ValueError(f"{where}: {key} = {values.get(key)!r}: expected {kind.__name__}")
-        if values["schema"] not in (1, SCHEMA_VERSION):
+        if values["schema"] not in range(1, SCHEMA_VERSION + 1):
             newer = isinstance(values["schema"], int) and values["schema"] > SCHEMA_VERSION
             raise (NewerSchemaError if newer else ValueError)(
-                f"{where}: schema {values['schema']!r}: this ablate reads 1 and {SCHEMA_VERSION}; upgrade ablate to read it")
+                f"{where}: schema {values['schema']!r}: this ablate reads 1 to {SCHEMA_VERSION}; upgrade ablate to read it")
+        if values["schema"] < 3:
+            # PGP was a fraction: read in percent, as today's records hold it (``schema`` still says
+            # which version wrote the file; a record is never written back as read).
+            for key in ("average", "validation"):
+                if isinstance(values.get(key), dict):
+                    values[key] = percent_from_fractions(values[key])
+            if isinstance(values.get("splits"), dict):
+                values["splits"] = {split: percent_from_fractions(m) if isinstance(m, dict) else m
+                                    for split, m in values["splits"].items()}
         for key in ("data", "choices"):
             if values.get(key) is None:
                 values[key] = {}
