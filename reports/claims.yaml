@@ -16,22 +16,27 @@ claims:
      column: 512 +update+top-k, against: 512 +top-k}
   - {id: t3-512-trails-256, says: "DeepFit at r = 512 trails r = 256 at budget=cpu", table: table3,
      column: 512 baseline, against: 256 baseline, expect: worse}
-  # Table 1: the learned families as measured here (DeepFit variants; see the notes) and the classic methods
+  # Table 1: the paper's method against DeepFit and the classic methods
   - {id: t1-ours-vs-deepfit, says: "the paper's method beats DeepFit", table: table1, column: Ours 256, against: DeepFit 256}
-  - {id: t1-ours-vs-iterative, says: "the paper's method beats the re-weighted plane column", table: table1,
-     column: Ours 256, against: Lenssen-style 256}
-  - {id: t1-ours-vs-offsets, says: "the paper's method beats the direct-offsets column", table: table1,
-     column: Ours 256, against: AdaFit-style 256}
-  - {id: t1-ours-vs-regression, says: "the paper's method beats direct regression", table: table1,
-     column: Ours 256, against: PCPNet-style kNN 256}
-  - {id: t1-iterative-vs-deepfit, says: "the re-weighted plane column beats DeepFit", table: table1,
-     column: Lenssen-style 256, against: DeepFit 256}
-  - {id: t1-regression-vs-deepfit, says: "direct regression trails DeepFit", table: table1,
-     column: PCPNet-style kNN 256, against: DeepFit 256, expect: worse}
   - {id: t1-ours-vs-pca, says: "the paper's method beats the best classic column (PCA, 112 neighbours)", table: table1,
      column: Ours 256, against: PCA med}
-  # Table 8: the families with the paper's two ideas
-  - {id: t8-topk-on-iterative, says: "top-k helps the re-weighted plane too", table: table8, column: iterative+top-k, against: iterative}
+  # Table 8: DeepFit variants that borrow one idea of each other family, alone and with the paper's two ideas
+  - {id: t8-ours-vs-iterative, says: "the paper's method beats DeepFit + re-weighted plane", table: table8,
+     column: +update+top-k, against: +re-weighted plane}
+  - {id: t8-ours-vs-offsets, says: "the paper's method beats DeepFit + direct offsets", table: table8,
+     column: +update+top-k, against: +offsets}
+  - {id: t8-ours-vs-regression, says: "the paper's method beats DeepFit + regressed normal", table: table8,
+     column: +update+top-k, against: +regressed normal}
+  - {id: t8-iterative-vs-deepfit, says: "DeepFit + re-weighted plane beats DeepFit", table: table8,
+     column: +re-weighted plane, against: DeepFit}
+  - {id: t8-regression-vs-deepfit, says: "DeepFit + regressed normal trails DeepFit", table: table8,
+     column: +regressed normal, against: DeepFit, expect: worse}
+  - {id: t8-plane-vs-jet, says: "DeepFit with a plane (jet order 1) beats DeepFit's jet (order 3)", table: table8,
+     column: "DeepFit, jet order 1", against: DeepFit}
+  - {id: t8-iterative-vs-plane, says: "the re-weighted plane beats DeepFit's weighted plane (jet order 1)", table: table8,
+     column: +re-weighted plane, against: "DeepFit, jet order 1"}
+  - {id: t8-topk-on-iterative, says: "top-k helps the re-weighted plane too", table: table8, column: +re-weighted plane+top-k,
+     against: +re-weighted plane}
   - {id: t8-offsets-vs-update, says: "direct offsets beat the paper's update", table: table8, column: +offsets, against: +update}
   - {id: t8-offsets-topk-vs-full, says: "direct offsets + top-k beat the paper's update + top-k", table: table8,
      column: +offsets+top-k, against: +update+top-k}

@@ -1,11 +1,12 @@
 # @package _global_
 # Table 1: ours (update + top-k) at r = 256 / 512 against PCA and Jet at 18 / 112 / 450 neighbours,
-# and (not in the paper) DeepFit and three other learned families measured on ablate's backbone,
-# data, budget and evaluation at r = 256, each tested against DeepFit and the paper's method (Ours 256;
-# `tested_against`: significance rows beyond the baseline's): PCPNet's direct regression
-# (on ablate's kNN patches, not PCPNet's radius patches), Lenssen et al.'s iteratively re-weighted
-# PCA plane and AdaFit's direct point offsets. The paper's numbers for the other methods are the
-# `references` (reported, other code, data and budgets).
+# DeepFit, and (not in the paper) the other learned families as their authors released them,
+# measured on ablate's data, budget and evaluation, each tested against DeepFit and the paper's
+# method (Ours 256; `tested_against`: significance rows beyond the baseline's): PCPNet (ball
+# patches, +experiment=pcpnet), Lenssen et al.'s graph network (+experiment=lenssen) and AdaFit
+# (single scale, +experiment=adafit). The DeepFit variants that borrow one idea of each family are
+# Table 8's. The paper's numbers for the other methods are the `references` (reported, other code,
+# data and budgets); HoughCNN and Nesti-Net stay reported only (reports/notes.md says why).
 # A column: its label, the overrides that define its run (`python -m ablate OVERRIDES`), optionally
 # the label of the column it is tested against (`baseline`), further ones (`tested_against`) and the paper's RMSE (`paper`: the six
 # splits, then the Average). `references`: the paper's columns that have no run of ours.
@@ -30,12 +31,9 @@ table:
     - {label: Jet large, overrides: [+experiment=jet, neighbors=450],
        paper: [17.35, 17.42, 18.85, 23.41, 17.80, 19.29, 19.02]}
     - {label: DeepFit 256, overrides: [+experiment=baseline, points_per_patch=256], tested_against: [Ours 256]}
-    - {label: PCPNet-style kNN 256, overrides: [+experiment=regression, points_per_patch=256], baseline: DeepFit 256,
-       tested_against: [Ours 256]}
-    - {label: Lenssen-style 256, overrides: [+experiment=iterative, points_per_patch=256], baseline: DeepFit 256,
-       tested_against: [Ours 256]}
-    - {label: AdaFit-style 256, overrides: [+experiment=offset_update, points_per_patch=256], baseline: DeepFit 256,
-       tested_against: [Ours 256]}
+    - {label: PCPNet, overrides: [+experiment=pcpnet], baseline: DeepFit 256, tested_against: [Ours 256]}
+    - {label: Lenssen et al., overrides: [+experiment=lenssen], baseline: DeepFit 256, tested_against: [Ours 256]}
+    - {label: AdaFit, overrides: [+experiment=adafit], baseline: DeepFit 256, tested_against: [Ours 256]}
   references:
     - {label: HoughCNN, paper: [10.23, 11.62, 22.66, 33.39, 12.47, 11.02, 16.90]}
     - {label: PCPNet ss, paper: [9.68, 11.46, 18.26, 22.80, 13.42, 11.74, 14.56]}

@@ -124,7 +124,7 @@ def test_significance(report):
     assert sig.loc["256 +update", "significant"] == "n/a"
     # A column with tested_against gets a row per column it is tested against, its baseline first.
     table1 = _table(report, "table1").significance
-    lenssen = table1[table1["column"] == "Lenssen-style 256"]
+    lenssen = table1[table1["column"] == "Lenssen et al."]
     assert list(lenssen["baseline"]) == ["DeepFit 256", "Ours 256"] and (lenssen["clouds"] == 0).all()
     deepfit = table1.set_index("column").loc["DeepFit 256"]
     assert deepfit["baseline"] == "Ours 256" and deepfit["clouds"] == 12
