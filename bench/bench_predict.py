@@ -4,6 +4,7 @@ Run from the repository root on a quiet machine:
 
     python bench/bench_predict.py --run RUN_DIR [--cloud ../shared/data/pcpnet/armadillo100k.xyz]
                                   [--chunk 64] [--repeats 3] [--profile 1024] [--busy 1 2] [--points N]
+                                  [--save NORMALS.npy] [--against NORMALS.npy]
 
 Times, wall clock, the whole computation of `ablate predict` after the cloud is read: KD-tree,
 patches, network (or fit) and the frame back, in the CLI's thread settings, for the run's model and for
@@ -64,6 +65,8 @@ def main() -> None:
     parser.add_argument("--busy", type=int, nargs="*", default=[], metavar="N",
                         help="also time the model's predict beside N busy processes (each N given)")
     parser.add_argument("--points", type=int, default=None, help="only the cloud's first N points")
+    parser.add_argument("--save", type=Path, default=None, help="write the model's normals to this .npy file")
+    parser.add_argument("--against", type=Path, default=None, help="compare the model's normals with this .npy file")
     parser.add_argument("--profile", type=int, default=0, metavar="N",
                         help="also profile the model on the first N patches and print where its time goes")
     args = parser.parse_args()
@@ -71,12 +74,19 @@ def main() -> None:
     trained = load_run(args.run)
     print(f"{args.cloud.name}: {len(points)} points; torch {torch.__version__}, {torch.get_num_threads()} threads")
 
+    normals = []
+
     def model():
-        return learned_normals(points, trained.module, trained.points_per_patch, args.chunk, progress=False)
+        normals[:] = [learned_normals(points, trained.module, trained.points_per_patch, args.chunk,
+                                      progress=False).normals]
 
     best, median = timed(model, args.repeats)
     print(f"model of {args.run} (r={trained.points_per_patch}, chunk {args.chunk}): best {best:.1f} s, "
           f"median {median:.1f} s, {len(points) / best:.0f} points/s")
+    if args.save:
+        np.save(args.save, normals[0])
+    if args.against:
+        compare(normals[0], np.load(args.against))
     for n in args.busy:
         with busy(n):
             busy_best, busy_median = timed(model, args.repeats)
@@ -87,6 +97,17 @@ def main() -> None:
     print(f"jet, 18 neighbours, order 2: best {best:.2f} s, median {median:.2f} s")
     if args.profile:
         profile(points, trained, args.profile)
+
+
+def compare(normals: np.ndarray, reference: np.ndarray) -> None:
+    """Print how normals (N, 3) differ from reference (N, 3): points differing in any bit, and the
+    unoriented angles between them (degrees)."""
+    differing = int((normals != reference).any(axis=1).sum())
+    a, b = normals.astype(np.float64), reference.astype(np.float64)
+    cos = np.abs((a * b).sum(1)) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    angle = np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+    print(f"against the saved normals: {differing} of {len(a)} points differ; angle median "
+          f"{np.median(angle):.2g}°, 99th percentile {np.percentile(angle, 99):.2g}°, largest {angle.max():.2g}°")
 
 
 @torch.no_grad()
