@@ -112,9 +112,11 @@ def compare(normals: np.ndarray, reference: np.ndarray) -> None:
 
 @torch.no_grad()
 def profile(points: np.ndarray, trained, n: int) -> None:
-    """The model's operators on n patches (after one untimed pass), by their own CPU time."""
+    """The model's operators on n patches (after one untimed pass), by their own CPU time; and its
+    matrix-product work (torch's flop counter), per patch and for the whole cloud (one patch a point)."""
     from torch.profiler import ProfilerActivity
     from torch.profiler import profile as torch_profile
+    from torch.utils.flop_counter import FlopCounterMode
 
     from ablate.data.patches import PatchExtractor
 
@@ -125,6 +127,11 @@ def profile(points: np.ndarray, trained, n: int) -> None:
     with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
         estimator(patches.points, fitted_only=True)
     print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=8))
+    with FlopCounterMode(display=False) as counter:
+        estimator(patches.points, fitted_only=True)
+    per_patch = counter.get_total_flops() / n
+    print(f"matrix products: {per_patch / 1e6:.1f} MFLOP a patch, {per_patch * len(points) / 1e12:.2f} TFLOP "
+          f"for the {len(points):,} points")
 
 
 if __name__ == "__main__":
